@@ -8,15 +8,32 @@ import numpy as np
 from numpy.typing import NDArray
 
 
+def _read_only_copy(value: Any, dtype: type) -> NDArray[Any]:
+    """``value`` itself if it is a read-only array of ``dtype`` owning its data, else a copy.
+
+    An array that owns its data and is read-only can only change if its owner sets it
+    writeable again on purpose; so results handed over that way (as estimators do) are
+    not copied a second time.
+    """
+    if (
+        isinstance(value, np.ndarray)
+        and value.dtype == dtype
+        and value.flags.owndata
+        and not value.flags.writeable
+    ):
+        return value
+    return np.array(value, dtype=dtype)
+
+
 def as_float_array(value: Any, name: str, *, ndim: int | None = None) -> NDArray[np.float64]:
-    """Copy of ``value`` as a finite float64 array, read-only.
+    """``value`` as a finite float64 array, read-only: a copy unless it is one already.
 
     Raises
     ------
     ValueError
         If the array has the wrong dimension or holds NaN / inf.
     """
-    array = np.array(value, dtype=np.float64)
+    array = _read_only_copy(value, np.float64)
     if ndim is not None and array.ndim != ndim:
         raise ValueError(f"{name} must be {ndim}-D, got shape {array.shape}")
     if not np.all(np.isfinite(array)):
@@ -26,8 +43,8 @@ def as_float_array(value: Any, name: str, *, ndim: int | None = None) -> NDArray
 
 
 def as_complex_array(value: Any, name: str, *, ndim: int | None = None) -> NDArray[np.complex128]:
-    """Copy of ``value`` as a finite complex128 array, read-only."""
-    array = np.array(value, dtype=np.complex128)
+    """``value`` as a finite complex128 array, read-only: a copy unless it is one already."""
+    array = _read_only_copy(value, np.complex128)
     if ndim is not None and array.ndim != ndim:
         raise ValueError(f"{name} must be {ndim}-D, got shape {array.shape}")
     if not np.all(np.isfinite(array)):

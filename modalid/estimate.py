@@ -191,6 +191,8 @@ def frf_from_spectra(
         values = _hv(gff, gfx, gxx, excited) if n_in > 1 else _hv_siso(gff, gfx, gxx, excited)
     else:
         raise ValueError(f"estimator must be 'H1', 'H2' or 'Hv', got {estimator!r}")
+    for array in (values, coherence):  # ours: handed over to the FRF without a copy
+        array.setflags(write=False)
     if quantity is None:
         order = spectra.outputs[0].quantity.derivative_order
         quantity = FRFQuantity.from_order(0 if order is None else order)
@@ -229,7 +231,9 @@ def _h1(
     n_in, n_out, n_freq = gfx.shape
     if n_in == 1:  # an unexcited line divides by inf: H = 0 there
         power = np.where(excited, gff[0, 0].real, np.inf)
-        return (gfx[0] / power)[:, np.newaxis, :]
+        values = np.empty((n_out, 1, n_freq), dtype=np.complex128)
+        np.divide(gfx[0], power, out=values[:, 0])
+        return values
     values = np.zeros((n_out, n_in, n_freq), dtype=np.complex128)
     lines = np.flatnonzero(excited)
     a = np.moveaxis(gff[:, :, lines], -1, 0)  # (k, n_in, n_in)
@@ -254,12 +258,13 @@ def _coherence(
     ``g^H gff^-1 g / gxx = Re(sum_i conj(gfx_io) H1_oi) / gxx_o`` with ``g = gfx[:, o]``;
     ``|gfx|^2 / (gff gxx)`` for one input.
     """
-    if gff.shape[0] == 1:
-        g = gfx[0]
-        explained = (g.real**2 + g.imag**2) / np.where(excited, gff[0, 0].real, np.inf)
+    if gff.shape[0] == 1:  # |gfx|^2 / (gff gxx) = Re(conj(gfx) H1) / gxx
+        explained = np.multiply(gfx[0].real, h1[:, 0].real)
+        explained += gfx[0].imag * h1[:, 0].imag
     else:
         explained = np.real(np.einsum("iof,oif->of", np.conj(gfx), h1))
-    coherence = np.divide(explained, gxx, out=np.zeros_like(gxx), where=gxx > 0)
+    coherence = np.divide(explained, gxx, out=explained, where=gxx > 0)
+    coherence[gxx <= 0] = 0.0
     return np.clip(coherence, 0.0, 1.0, out=coherence)
 
 

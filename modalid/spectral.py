@@ -24,6 +24,7 @@ FRF estimation are accumulated: input-input ``gff``, input-output ``gfx``, outpu
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -151,15 +152,12 @@ class WelchSettings:
         return np.fft.rfftfreq(self.nperseg, d=1.0 / self.fs)
 
     def windows(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Window of the input channels and of the output channels, each (nperseg,)."""
-        n = self.nperseg
-        if self.window == "force-exponential":
-            exponential = np.exp(-self.decay_rate * np.arange(n) / self.fs)
-            force = exponential.copy()
-            force[self.force_samples :] = 0.0
-            return force, exponential
-        window = np.asarray(scipy.signal.get_window(_SCIPY_WINDOW[self.window], n), dtype=float)
-        return window, window
+        """Window of the input channels and of the output channels, each (nperseg,).
+
+        Read-only arrays, computed once per distinct setting.
+        """
+        return _windows(self.window, self.nperseg, self.fs, self.decay_rate,
+                        self.force_samples)
 
     def density_scale(self) -> NDArray[np.float64]:
         """Factor from segment-averaged ``conj(A) B`` to one-sided density, per line.
@@ -190,6 +188,24 @@ class WelchSettings:
 
 
 _SCIPY_WINDOW = {"hann": "hann", "rect": "boxcar"}
+
+
+@functools.lru_cache(maxsize=16)
+def _windows(
+    name: str, n: int, fs: float, decay_rate: float, force_samples: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Input and output windows of :meth:`WelchSettings.windows`, read-only."""
+    if name == "force-exponential":
+        exponential = np.exp(-decay_rate * np.arange(n) / fs)
+        force = exponential.copy()
+        force[force_samples:] = 0.0
+    else:
+        force = exponential = np.asarray(
+            scipy.signal.get_window(_SCIPY_WINDOW[name], n), dtype=float
+        )
+    force.setflags(write=False)
+    exponential.setflags(write=False)
+    return force, exponential
 
 
 def _default_nperseg(fs: float, n_samples: int) -> int:
@@ -369,17 +385,29 @@ def _as_slice(positions: Sequence[int]) -> slice | NDArray[np.intp]:
     return np.asarray(positions, dtype=np.intp)
 
 
+def _written_zeros(shape: tuple[int, ...], dtype: type) -> NDArray[Any]:
+    """Zeros written out now, unlike ``np.zeros``.
+
+    ``np.zeros`` gets untouched pages from ``calloc``; a read-modify-write (``acc += x``)
+    first maps the shared zero page, then copies on write, and with worker threads on
+    other CPUs each such copy flushes their TLBs (an inter-processor interrupt, costly on a
+    virtual machine: measured at a third of the run time for 16 outputs x 10 s). Writing
+    the zeros at allocation takes one ordinary page fault per page instead.
+    """
+    return np.full(shape, 0, dtype=dtype)
+
+
 class _Accumulator:
     """Running sums over segments; tasks touching one accumulator write disjoint rows."""
 
     def __init__(self, n_in: int, n_out: int, n_freq: int, output_cross: bool) -> None:
-        self.gff = np.zeros((n_in, n_in, n_freq), dtype=np.complex128)
-        self.gff_parts = np.zeros((n_in, 2 * n_freq))  # one input: |F|^2 as gxx_parts
-        self.gfx = np.zeros((n_in, n_out, n_freq), dtype=np.complex128)
+        self.gff = _written_zeros((n_in, n_in, n_freq), np.complex128)
+        self.gff_parts = _written_zeros((n_in, 2 * n_freq), np.float64)  # one input: |F|^2
+        self.gfx = _written_zeros((n_in, n_out, n_freq), np.complex128)
         # squares of the interleaved real and imaginary parts; pairs are added at the end
-        self.gxx_parts = np.zeros((n_out, 2 * n_freq), dtype=np.float64)
+        self.gxx_parts = _written_zeros((n_out, 2 * n_freq), np.float64)
         self.gxx_full = (
-            np.zeros((n_out, n_out, n_freq), dtype=np.complex128) if output_cross else None
+            _written_zeros((n_out, n_out, n_freq), np.complex128) if output_cross else None
         )
 
     def add(self, other: _Accumulator) -> None:
@@ -616,9 +644,14 @@ class _Plan:
                 self._windowed(segs, rows, p, q, self.w_out, scratch, spec)
                 if self.detrend:
                     self._demean(spec, sums, self.w_out_f, self.k_out)
-                gfx = acc.gfx[:, cols]
-                product = np.einsum("sif,sof->iof", conj_in, spec, out=scratch.gfx[:, :width])
-                np.add(gfx, product, out=gfx)
+                # conj(F) X segment by segment: numpy's complex multiply and add are SIMD
+                # loops, about 1.7x faster than einsum's complex sum of products
+                product = scratch.gfx[0, :width]
+                for i in range(self.n_in):
+                    gfx = acc.gfx[i, cols]
+                    for s in range(q - p):
+                        np.multiply(conj_in[s, i], spec[s], out=product)
+                        np.add(gfx, product, out=gfx)
                 parts = spec.view(np.float64)
                 gxx = acc.gxx_parts[cols]
                 power = np.einsum("sok,sok->ok", parts, parts, out=scratch.gxx[:width])
