@@ -806,8 +806,7 @@ def _run(
     Returns the summed accumulator and which rows varied (are not dead).
     """
     total = settings.n_segments
-    accumulators = [plan.new_accumulator() for _ in range(n_workers)]
-    scratch = [plan.new_scratch() for _ in range(n_workers)]
+    work = _Workspace(plan, n_workers)
     segmenter = _Segmenter(settings, n_rows)
     first: NDArray[np.float64] | None = None
     alive = np.zeros(n_rows, dtype=bool)
@@ -826,15 +825,10 @@ def _run(
             if segs.count:
                 tasks = _tasks(plan, segs.count, n_workers)
                 if executor is None or len(tasks) == 1:
-                    for j0, j1, outputs, slot, with_inputs, w in tasks:
-                        plan.process(segs, j0, j1, outputs, accumulators[slot], with_inputs,
-                                     scratch[w])
+                    for task in tasks:
+                        work.run(segs, *task)
                 else:
-                    futures = [
-                        executor.submit(plan.process, segs, j0, j1, outputs,
-                                        accumulators[slot], with_inputs, scratch[w])
-                        for j0, j1, outputs, slot, with_inputs, w in tasks
-                    ]
+                    futures = [executor.submit(work.run, segs, *task) for task in tasks]
                     for future in futures:
                         future.result()
                 done += segs.count
@@ -850,9 +844,44 @@ def _run(
             _path_of(record) or "<record>",
             f"its blocks held fewer samples than n_samples = {record.n_samples}",
         )
-    for other in accumulators[1:]:
-        accumulators[0].add(other)
-    return accumulators[0], alive
+    first_acc, *others = [acc for acc in work.accumulators if acc is not None]
+    for other in others:
+        first_acc.add(other)
+    return first_acc, alive
+
+
+class _Workspace:
+    """Accumulators (one per slot) and scratch buffers (one per worker) of a run.
+
+    Each is allocated by the first task that uses it, in that task's worker thread, so
+    that the first-touch page faults of the buffers are taken in parallel, and a slot no
+    task uses costs nothing. A block's tasks use distinct slots and workers, and blocks
+    are processed one after the other, so no two threads share a buffer.
+    """
+
+    def __init__(self, plan: _Plan, n_workers: int) -> None:
+        self.plan = plan
+        self.accumulators: list[_Accumulator | None] = [None] * n_workers
+        self.scratch: list[_Scratch | None] = [None] * n_workers
+
+    def run(
+        self,
+        segs: _BlockSegments,
+        j0: int,
+        j1: int,
+        outputs: tuple[int, int],
+        slot: int,
+        with_inputs: bool,
+        worker: int,
+    ) -> None:
+        """One task of :func:`_tasks`: segments ``j0:j1`` of outputs ``lo:hi``."""
+        acc = self.accumulators[slot]
+        if acc is None:
+            acc = self.accumulators[slot] = self.plan.new_accumulator()
+        scratch = self.scratch[worker]
+        if scratch is None:
+            scratch = self.scratch[worker] = self.plan.new_scratch()
+        self.plan.process(segs, j0, j1, outputs, acc, with_inputs, scratch)
 
 
 def _tasks(
