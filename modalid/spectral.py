@@ -55,6 +55,7 @@ Progress = Callable[[int, int], None]
 _CHUNK_SAMPLES = 1 << 18  # samples a worker windows and transforms at once (2 MB in and out)
 _BLOCK_BYTES = 64 << 20  # default size of the blocks read from the record
 _PREFIX = 1024  # samples checked first for a dead (constant) channel
+_OWN_SUMS_COST = 0.67  # allocating, zeroing and adding a worker's sums, per segment's FFTs
 _SIGNIFICANT = 1e-13  # |rfft(window)| below this fraction of its peak is rounding noise
 
 
@@ -888,10 +889,16 @@ def _tasks(
     plan: _Plan, n_segments: int, n_workers: int
 ) -> list[tuple[int, int, tuple[int, int], int, bool, int]]:
     """Work items of a block: segments, outputs lo:hi, accumulator, add gff?, scratch."""
-    # extra work of each split, as a fraction of the block's work
+    # extra work of each split, as a fraction of the block's work: splitting by segments
+    # leaves workers idle when the count does not divide evenly and gives every worker its
+    # own sums (first-touch page faults, then a final add: about 2/3 of the FFT time of one
+    # line, per line of sums); splitting by outputs repeats the input FFTs in every worker
     uneven = -(-n_segments // n_workers) * n_workers / n_segments - 1.0
+    own_sums = _OWN_SUMS_COST * (n_workers - 1) / n_segments
     repeated = plan.n_in * (n_workers - 1) / (plan.n_in + plan.n_out)
-    by_rows = plan.n_out >= n_workers and not plan.output_cross and repeated < uneven
+    by_rows = (
+        plan.n_out >= n_workers and not plan.output_cross and repeated < uneven + own_sums
+    )
     if by_rows:
         bounds = np.linspace(0, plan.n_out, n_workers + 1).round().astype(int)
         return [
