@@ -932,11 +932,10 @@ def _finish(
         None if total.gxx_full is None
         else np.multiply(total.gxx_full, scale, out=total.gxx_full)
     )
-    for i, channel in enumerate(inputs):
-        if not np.all(np.isfinite(gff[i, i])):
-            raise ChannelError(channel.name, "holds NaN / inf samples", path)
-    for o, channel in enumerate(outputs):
-        if not np.all(np.isfinite(gxx[o])):
+    finite_in = np.isfinite(np.einsum("iif->if", gff)).all(axis=1)
+    finite_out = np.isfinite(gxx).all(axis=1)
+    for channel, finite in zip(inputs + outputs, [*finite_in, *finite_out], strict=True):
+        if not finite:
             raise ChannelError(channel.name, "holds NaN / inf samples", path)
     for array in (gff, gfx, gxx, gxx_full):
         if array is not None:
