@@ -279,3 +279,29 @@ def test_axis_off_the_fft_grid(model: ModalModel) -> None:
     fit = fit_mdof(frf, (100.0, 3990.0), orders=range(2, 31, 2))
     assert np.allclose(fit.f_n, F_N, rtol=1e-9)
     assert np.allclose(fit.zeta, ZETA, rtol=1e-7)
+
+
+@pytest.mark.parametrize("n_pairs", [1, 5])
+def test_sandwich_meat_by_blocks_equals_the_explicit_jacobian(
+    n_pairs: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """J^T diag(r^2) J and W J, with J formed block by block, equal the products of the
+    whole Jacobian J[(f, q), (r, p)] = sum_c Pd[f, r, p, c] theta[r, c, q] (exact algebra:
+    to rounding), also when the blocks do not divide the lines evenly."""
+    from modalid.identify import _modal
+
+    rng = np.random.default_rng(7)
+    n_rows, n_modes = 101, 3
+    p_d_basis = rng.standard_normal((n_rows, n_modes, 2, 2))
+    theta = rng.standard_normal((n_modes, 2, n_pairs))
+    r2 = rng.random((n_rows, n_pairs))
+    weighted = rng.standard_normal((4, n_rows))
+    jac = np.einsum("frpc,rcq->fqrp", p_d_basis, theta).reshape(n_rows * n_pairs, -1)
+    want_meat = jac.T @ (r2.reshape(-1, 1) * jac)
+    monkeypatch.setattr(_modal, "_JACOBIAN_BLOCK", 7 * n_pairs * 2 * n_modes)  # 15 blocks
+    meat, w_j = _modal._sandwich_meat(p_d_basis, theta, r2, weighted if n_pairs == 1 else None)
+    np.testing.assert_allclose(meat, want_meat, rtol=1e-12, atol=1e-12 * np.abs(want_meat).max())
+    if n_pairs == 1:
+        np.testing.assert_allclose(w_j, weighted @ jac, rtol=1e-12, atol=1e-12)
+    else:
+        assert w_j is None
