@@ -397,9 +397,9 @@ def _covariances(
         k_mat = sol.r_inv @ sol.q.T  # (C, 2f)
         weighted = k_mat * (r2[:, 0] * dof_factor)
         own = (weighted @ k_mat.T)[None]
-        meat, k_e_j = _sandwich_meat(p_d_basis, der.theta_modes, r2, weighted)
+        meat, k_e_j = _sandwich_meat(p_d_basis, der.theta_modes, sol.residual, weighted)
     else:
-        meat, _ = _sandwich_meat(p_d_basis, der.theta_modes, r2, None)
+        meat, _ = _sandwich_meat(p_d_basis, der.theta_modes, sol.residual, None)
     bread = np.linalg.pinv(normal)
     cov_nl = bread @ meat @ bread * dof_factor
     gain = -np.matmul(sol.r_inv[None], der.q_d_model.reshape(n_cols, n_pairs, -1)
@@ -429,21 +429,22 @@ def _covariances(
     return cov_nl, cov_pairs
 
 
-_JACOBIAN_BLOCK = 1 << 20  # Jacobian entries formed at once by _sandwich_meat (8 MB)
+_JACOBIAN_BLOCK = 1 << 16  # Jacobian entries formed at once by _sandwich_meat (512 kB)
 
 
 def _sandwich_meat(
     p_d_basis: NDArray[np.float64],
     theta: NDArray[np.float64],
-    r2: NDArray[np.float64],
+    residual: NDArray[np.float64],
     weighted: NDArray[np.float64] | None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
     """``J^T diag(r^2) J`` and, on request, ``W J``, forming ``J`` a block of lines at a time.
 
     ``J[(f, q), (r, p)] = sum_c Pd[f, r, p, c] theta[r, c, q]`` is the projected Jacobian
-    (lines f, pairs q, parameters (mode r, omega / zeta p)); each block of ``J^T`` is built
-    by one small matrix product per mode and enters BLAS products, with memory bounded by
-    ``_JACOBIAN_BLOCK`` entries whatever the number of lines and pairs.
+    (lines f, pairs q, parameters (mode r, omega / zeta p)). Each block of ``J^T`` is built
+    by one small matrix product per mode, scaled by ``|r|`` and enters a symmetric BLAS
+    product; blocks of ``_JACOBIAN_BLOCK`` entries stay in cache and bound the memory,
+    whatever the number of lines and pairs.
 
     Parameters
     ----------
@@ -451,8 +452,8 @@ def _sandwich_meat(
         Projected basis derivatives ``(I - Q Q^T) dB`` (rows: stacked real lines).
     theta : ndarray, shape (n_modes, 2, n_pairs)
         Modal-constant parameters of each mode and pair.
-    r2 : ndarray, shape (n_rows, n_pairs)
-        Squared residuals.
+    residual : ndarray, shape (n_rows, n_pairs)
+        Residuals ``r``.
     weighted : ndarray, shape (n_c, n_rows), optional
         ``W`` of the product ``W J`` (one pair only).
 
@@ -467,16 +468,18 @@ def _sandwich_meat(
     meat = np.zeros((n_params, n_params))
     w_j = None if weighted is None else np.zeros((weighted.shape[0], n_params))
     step = max(_JACOBIAN_BLOCK // (n_pairs * n_params), 1)
+    jac = np.empty((n_modes, 2, step, n_pairs))  # parameter-major: J^T, (r, p, f, q)
     for start in range(0, n_rows, step):
         rows = slice(start, min(start + step, n_rows))
         n = rows.stop - rows.start
-        jac = np.empty((n_modes, 2, n, n_pairs))  # parameter-major: J^T, (r, p, f, q)
+        block = jac[:, :, :n]
         for r in range(n_modes):
-            np.matmul(p_d_basis[rows, r].transpose(1, 0, 2), theta[r], out=jac[r])
-        jac_t = jac.reshape(n_params, n * n_pairs)
-        meat += (jac_t * r2[rows].reshape(1, -1)) @ jac_t.T
+            np.matmul(p_d_basis[rows, r].transpose(1, 0, 2), theta[r], out=block[r])
+        jac_t = block.reshape(n_params, n * n_pairs)
         if w_j is not None and weighted is not None:
             w_j += weighted[:, rows] @ jac_t.T
+        jac_t *= np.abs(residual[rows]).reshape(1, -1)
+        meat += jac_t @ jac_t.T
     return meat, w_j
 
 

@@ -299,7 +299,9 @@ def test_sandwich_meat_by_blocks_equals_the_explicit_jacobian(
     jac = np.einsum("frpc,rcq->fqrp", p_d_basis, theta).reshape(n_rows * n_pairs, -1)
     want_meat = jac.T @ (r2.reshape(-1, 1) * jac)
     monkeypatch.setattr(_modal, "_JACOBIAN_BLOCK", 7 * n_pairs * 2 * n_modes)  # 15 blocks
-    meat, w_j = _modal._sandwich_meat(p_d_basis, theta, r2, weighted if n_pairs == 1 else None)
+    meat, w_j = _modal._sandwich_meat(
+        p_d_basis, theta, np.sqrt(r2), weighted if n_pairs == 1 else None
+    )
     np.testing.assert_allclose(meat, want_meat, rtol=1e-12, atol=1e-12 * np.abs(want_meat).max())
     if n_pairs == 1:
         np.testing.assert_allclose(w_j, weighted @ jac, rtol=1e-12, atol=1e-12)
