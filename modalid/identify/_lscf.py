@@ -213,6 +213,9 @@ def _log_derivative(
     return np.where(outside, n * m * u - u * u * trace, trace)
 
 
+_ABERTH_MIN_ROOTS = 56  # below, LAPACK's companion eigenvalues are faster (measured)
+
+
 def _roots(
     coefficients: NDArray[np.float64], previous: NDArray[np.complex128] | None,
     *, tol: float = 1e-6, max_iterations: int = 60,
@@ -224,9 +227,13 @@ def _roots(
     eigenvalue problem. Convergence is cubic, so a root stops once its correction is below
     ``tol`` (relative): the error left is of order ``tol^3``. When the iteration does not
     converge (a NaN, or ``max_iterations``), the roots come from the block companion matrix.
+    Below ``_ABERTH_MIN_ROOTS`` roots the companion matrix is used directly: its
+    ``O(n^3)`` LAPACK call is then cheaper than the Python-level sweeps.
     """
     n_plus, m, _ = coefficients.shape
     count = (n_plus - 1) * m
+    if count < _ABERTH_MIN_ROOTS:
+        return _companion_roots(coefficients)
     fresh = count if previous is None else count - previous.size
     k = np.arange(fresh)
     # distinct, not conjugate-symmetric starting points near the unit circle

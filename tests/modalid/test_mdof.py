@@ -307,3 +307,33 @@ def test_sandwich_meat_by_blocks_equals_the_explicit_jacobian(
         np.testing.assert_allclose(w_j, weighted @ jac, rtol=1e-12, atol=1e-12)
     else:
         assert w_j is None
+
+
+def _two_circles(k: int, a: float, j: int, b: float) -> tuple[np.ndarray, np.ndarray]:
+    """Coefficients (ascending, exact in floating point) and roots of
+    ``(z^k - a^k)(z^j - b^j)``: k roots on the circle of radius a, j on radius b."""
+    coefficients = np.zeros(k + j + 1)
+    coefficients[k + j] = 1.0
+    coefficients[j] -= a**k
+    coefficients[k] -= b**j
+    coefficients[0] += a**k * b**j
+    roots = np.concatenate([a * np.exp(2j * np.pi * np.arange(k) / k),
+                            b * np.exp(2j * np.pi * np.arange(j) / j)])
+    return coefficients[:, None, None], roots
+
+
+@pytest.mark.parametrize(("k", "j"), [(4, 6), (30, 34)])
+def test_polynomial_roots_known_truth(k: int, j: int) -> None:
+    """Roots of (z^k - 0.9^k)(z^j - 1.2^j), inside and outside the unit circle, cold and
+    warm-started from a lower order's roots, by the companion matrix (few roots) or by
+    Aberth-Ehrlich iteration (many): equal to the truth to 1e-10."""
+    from modalid.identify import _lscf
+
+    coefficients, truth = _two_circles(k, 0.9, j, 1.2)
+    lower, _ = _two_circles(k, 0.9, j - 2, 1.2)
+    warm_start = _lscf._roots(lower, None)
+    for roots in (_lscf._roots(coefficients, None), _lscf._roots(coefficients, warm_start)):
+        distance = np.abs(roots[:, None] - truth[None, :])
+        assert roots.size == truth.size
+        assert np.max(np.min(distance, axis=1)) < 1e-10
+        assert np.max(np.min(distance, axis=0)) < 1e-10
