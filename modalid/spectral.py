@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import os
+import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
@@ -856,14 +857,16 @@ class _Workspace:
 
     Each is allocated by the first task that uses it, in that task's worker thread, so
     that the first-touch page faults of the buffers are taken in parallel, and a slot no
-    task uses costs nothing. A block's tasks use distinct slots and workers, and blocks
-    are processed one after the other, so no two threads share a buffer.
+    task uses costs nothing. A block's tasks use distinct workers, so a scratch buffer is
+    never shared; they share an accumulator slot when the block is split by outputs
+    (disjoint rows of it), so its allocation is guarded by the slot's lock.
     """
 
     def __init__(self, plan: _Plan, n_workers: int) -> None:
         self.plan = plan
         self.accumulators: list[_Accumulator | None] = [None] * n_workers
         self.scratch: list[_Scratch | None] = [None] * n_workers
+        self._locks = [threading.Lock() for _ in range(n_workers)]
 
     def run(
         self,
@@ -876,9 +879,10 @@ class _Workspace:
         worker: int,
     ) -> None:
         """One task of :func:`_tasks`: segments ``j0:j1`` of outputs ``lo:hi``."""
-        acc = self.accumulators[slot]
-        if acc is None:
-            acc = self.accumulators[slot] = self.plan.new_accumulator()
+        with self._locks[slot]:
+            acc = self.accumulators[slot]
+            if acc is None:
+                acc = self.accumulators[slot] = self.plan.new_accumulator()
         scratch = self.scratch[worker]
         if scratch is None:
             scratch = self.scratch[worker] = self.plan.new_scratch()

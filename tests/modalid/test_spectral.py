@@ -262,3 +262,26 @@ def test_average_spectra_weights_by_segment_count(signals):
     other = cross_spectra(_record(signals[:, :20480]), ["f0"], ["a0"], nperseg=512)
     with pytest.raises(ValueError, match="share"):
         average_spectra([long, other])
+
+
+def test_workers_sharing_one_accumulator_lose_nothing(signals, monkeypatch):
+    """Split by outputs, two workers add into one accumulator; both reach it first at once
+    (its allocation is made slow here), and still every output's sums are kept."""
+    import time
+
+    from modalid import spectral
+
+    record = _record(signals)
+    names = (["f0"], ["a0", "a1", "a2"])
+    expected = cross_spectra(record, *names, nperseg=256, workers=1)
+    make = spectral._Plan.new_accumulator
+
+    def slow(plan):
+        time.sleep(0.05)  # both workers are now past any unguarded "is it allocated?" test
+        return make(plan)
+
+    monkeypatch.setattr(spectral._Plan, "new_accumulator", slow)
+    monkeypatch.setattr(spectral, "_OWN_SUMS_COST", 1e6)  # always split by outputs
+    actual = cross_spectra(record, *names, nperseg=256, workers=2)
+    for name in ("gff", "gfx", "gxx"):
+        assert _close(getattr(actual, name), getattr(expected, name), rtol=1e-12), name
