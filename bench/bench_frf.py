@@ -363,12 +363,16 @@ def main() -> None:
                 print(f"{n_out:>7} {seconds:>4} {row['method']:>13} {row['time']:>9.3f} "
                       f"{row['cpu']:>8.3f} {row['peak_extra_mb']:>11.0f} "
                       f"{row['input_mb']:>10.0f}", flush=True)
-    _summary(results, folder)
+    agreed = _summary(results, folder)
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=1))
+    if not agreed:
+        sys.exit("modalid's H1 differs from the scipy loop's by more than 1e-9 (relative)")
 
 
-def _summary(results: list[dict], folder: Path) -> None:
+def _summary(results: list[dict], folder: Path) -> bool:
+    """Print the ratios and agreement; False if modalid and scipy disagree beyond 1e-9."""
+    agreed = True
     print("\nratios (time of the other / time of modalid; floor: modalid / the faster floor)")
     print(f"{'outputs':>7} {'s':>4} {'vs scipy':>9} {'vs sdypy':>9} {'/ floor':>8} "
           f"{'max |dH1|/|H1|: scipy':>22} {'sdypy':>8}")
@@ -392,9 +396,12 @@ def _summary(results: list[dict], folder: Path) -> None:
                 continue
             a = np.load(folder / f"h1_modalid_{n_out}_{seconds}.npy")
             b = np.load(folder / f"h1_{other}_{n_out}_{seconds}.npy")
-            agree.append(f"{np.max(np.abs(a - b) / np.abs(b)):.1e}")
+            difference = float(np.max(np.abs(a - b) / np.abs(b)))
+            agree.append(f"{difference:.1e}")
+            agreed &= other != "scipy" or difference < 1e-9
         print(f"{n_out:>7} {seconds:>4} {ratio('scipy'):>9} {ratio('sdypy'):>9} {floor:>8} "
               f"{agree[0]:>22} {agree[1]:>8}")
+    return agreed
 
 
 if __name__ == "__main__":
