@@ -9,20 +9,20 @@ from numpy.typing import NDArray
 
 
 def _read_only_copy(value: Any, dtype: type) -> NDArray[Any]:
-    """``value`` itself if it is a read-only array of ``dtype`` owning its data, else a copy.
+    """``value`` itself if it is a read-only array of ``dtype`` over read-only memory it or
+    its base array owns, else a copy.
 
-    An array that owns its data and is read-only can only change if its owner sets it
-    writeable again on purpose; so results handed over that way (as estimators do) are
-    not copied a second time.
+    Such an array can only change if the owner of its memory is set writeable again on
+    purpose; so results handed over that way (as estimators do) are not copied again.
     """
-    if (
-        isinstance(value, np.ndarray)
-        and value.dtype == dtype
-        and value.flags.owndata
-        and not value.flags.writeable
-    ):
-        return value
-    return np.array(value, dtype=dtype)
+    if not isinstance(value, np.ndarray) or value.dtype != dtype or value.flags.writeable:
+        return np.array(value, dtype=dtype)
+    owner = value
+    while isinstance(owner.base, np.ndarray):
+        owner = owner.base
+        if owner.flags.writeable:
+            return np.array(value, dtype=dtype)
+    return value if owner.flags.owndata else np.array(value, dtype=dtype)
 
 
 def as_float_array(value: Any, name: str, *, ndim: int | None = None) -> NDArray[np.float64]:

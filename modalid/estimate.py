@@ -150,7 +150,7 @@ def estimate_frf(
         progress=progress,
     )
     parent = getattr(record, "source", None)
-    return frf_from_spectra(spectra, estimator=estimator, quantity=quantity, parent=parent)
+    return _frf(spectra, estimator, quantity, parent, reuse_spectra=True)
 
 
 def frf_from_spectra(
@@ -178,11 +178,27 @@ def frf_from_spectra(
     -------
     FRF
     """
+    return _frf(spectra, estimator, quantity, parent, reuse_spectra=False)
+
+
+def _frf(
+    spectra: CrossSpectra,
+    estimator: FRFEstimator,
+    quantity: FRFQuantity | str | None,
+    parent: Source | None,
+    *,
+    reuse_spectra: bool,
+) -> FRF:
+    """:func:`frf_from_spectra`; with ``reuse_spectra`` (spectra nobody else holds, as in
+    :func:`estimate_frf`) one-input H1 and coherence overwrite ``gfx`` and ``gxx``."""
     gff, gfx, gxx = spectra.gff, spectra.gfx, spectra.gxx
     n_in = gff.shape[0]
     excited = _excited_lines(gff)
-    h1 = _h1(gff, gfx, excited)
-    coherence = _coherence(gff, gfx, gxx, h1, excited)
+    if reuse_spectra and estimator == "H1" and n_in == 1:
+        h1, coherence = _h1_coherence_in_place(gff, gfx, gxx, excited)
+    else:
+        h1 = _h1(gff, gfx, excited)
+        coherence = _coherence(gff, gfx, gxx, h1, excited)
     if estimator == "H1":
         values = h1
     elif estimator == "H2":
@@ -192,7 +208,8 @@ def frf_from_spectra(
     else:
         raise ValueError(f"estimator must be 'H1', 'H2' or 'Hv', got {estimator!r}")
     for array in (values, coherence):  # ours: handed over to the FRF without a copy
-        array.setflags(write=False)
+        if array.flags.writeable:
+            array.setflags(write=False)
     if quantity is None:
         order = spectra.outputs[0].quantity.derivative_order
         quantity = FRFQuantity.from_order(0 if order is None else order)
@@ -244,6 +261,34 @@ def _h1(
         h_t = np.linalg.pinv(a, rcond=1e-12, hermitian=True) @ b
     values[:, :, lines] = np.moveaxis(h_t, 0, -1).transpose(1, 0, 2)
     return values
+
+
+def _h1_coherence_in_place(
+    gff: NDArray[np.complex128],
+    gfx: NDArray[np.complex128],
+    gxx: NDArray[np.float64],
+    excited: NDArray[np.bool_],
+) -> tuple[NDArray[np.complex128], NDArray[np.float64]]:
+    """One-input H1 (n_out, 1, n_freq) and coherence written over ``gfx`` and ``gxx``.
+
+    The same values as :func:`_h1` and :func:`_coherence`, without allocating the two
+    results (fresh pages cost about as much as the arithmetic here); ``gfx`` and ``gxx``
+    must own their data and be held by no one else. Both come back read-only.
+    """
+    power = np.where(excited, gff[0, 0].real, np.inf)  # unexcited lines: H = 0, coherence 0
+    for array in (gfx, gxx):
+        array.setflags(write=True)
+    g = gfx[0]
+    explained = g.real * g.real
+    explained += g.imag * g.imag
+    explained /= power  # |gfx|^2 / gff
+    # gxx = 0 only where every segment's output is 0, so that gfx and explained are 0 too
+    np.divide(explained, gxx, out=gxx, where=gxx > 0)
+    np.clip(gxx, 0.0, 1.0, out=gxx)
+    np.divide(g, power, out=g)
+    for array in (gfx, gxx):
+        array.setflags(write=False)
+    return gfx.reshape(gfx.shape[1], 1, gfx.shape[2]), gxx
 
 
 def _coherence(

@@ -72,6 +72,27 @@ def test_frf_sdof_phase_convention():
     assert k_dyn == pytest.approx(2 * 0.02 * 1e6, rel=1e-12)  # |F/X| at w_n = 2 zeta k
 
 
+def test_frf_keeps_read_only_memory_and_copies_anything_writable():
+    """An FRF takes values over read-only memory as they are, and copies values that it,
+    or any array it views, could still write."""
+    freq = np.array([1.0, 2.0, 3.0])
+    channels = {"outputs": (Channel("x", Quantity.DISPLACEMENT),),
+                "inputs": (Channel("f", Quantity.FORCE),)}
+    owner = np.ones((1, 1, 3), dtype=complex)
+    owner.setflags(write=False)
+    assert FRF(freq, owner, FRFQuantity.RECEPTANCE, **channels).values is owner
+    writable = np.ones((1, 3), dtype=complex)
+    view = writable.reshape(1, 1, 3)
+    view.setflags(write=False)  # read-only view, writable base
+    frf = FRF(freq, view, FRFQuantity.RECEPTANCE, **channels)
+    writable[0, 0] = 5.0
+    assert frf.values[0, 0, 0] == 1.0
+    plain = np.ones((1, 1, 3), dtype=complex)
+    frf = FRF(freq, plain, FRFQuantity.RECEPTANCE, **channels)
+    plain[0, 0, 0] = 5.0
+    assert frf.values[0, 0, 0] == 1.0
+
+
 def test_frf_form_conversion_round_trip_and_dc_line():
     freq = np.linspace(0.0, 500.0, 501)
     receptance = _sdof(freq)

@@ -310,3 +310,23 @@ def test_progress_callback(rng):
                        progress=lambda done, total: calls.append((done, total)))
     assert calls[-1] == (frf.n_averages, frf.n_averages)
     assert len(calls) >= 4
+
+
+def test_estimate_equals_spectra_then_frf_and_leaves_no_writable_path(rng):
+    """estimate_frf computes one-input H1 and coherence in its own spectra's buffers: the
+    same values as the public two-step path (which must not touch the spectra it is given),
+    and the FRF's arrays cannot be written through any array behind them."""
+    record = random_record(MODEL, fs=FS, duration=4.0, band=BAND,
+                           response_noise=Noise(snr_db=30.0), rng=rng)
+    frf = estimate_frf(record, nperseg=1024)
+    spectra = cross_spectra(record, ["force"], ["acc1"], nperseg=1024)
+    gfx, gxx = spectra.gfx.copy(), spectra.gxx.copy()
+    two_step = frf_from_spectra(spectra)
+    np.testing.assert_array_equal(spectra.gfx, gfx)
+    np.testing.assert_array_equal(spectra.gxx, gxx)
+    np.testing.assert_allclose(frf.values, two_step.values, rtol=1e-14, atol=0)
+    np.testing.assert_allclose(frf.coherence, two_step.coherence, rtol=0, atol=1e-14)
+    for array in (frf.values, frf.coherence):
+        while isinstance(array, np.ndarray):
+            assert not array.flags.writeable
+            array = array.base
