@@ -1,0 +1,444 @@
+"""Build the platform report's HTML and write it with its data files (see :mod:`hexvib.report`)."""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hexvib.report.figures import (
+    _distinct_cuts,
+    _harmonic_figure,
+    _height_figure,
+    _lobes_figure,
+    _mode_figure,
+    _payload_figure,
+    _ranges_figure,
+    _safe_figure,
+    _sweep_figure,
+    _xy_figure,
+)
+from hexvib.report.tables import (
+    _DPI,
+    _LABELS,
+    _MICRO,
+    _MM,
+    REPORT_NAME,
+    TABLES,
+    UFF_NAME,
+    _Table,
+    platform_tables,
+)
+from hexvib.report.text import (
+    _largest_deviation,
+    _pct,
+    _rpm_range,
+    _safe_text,
+    _settings_text,
+    _span,
+    _table3_text,
+    _table4_text,
+    _table5_text,
+    _table6_text,
+)
+from hexvib.study import PlatformStudy
+from modalid.errors import OutputPathError
+from modalid.io.atomic import atomic_write_text
+from modalid.io.uff import write_uff_frf
+from modalid.report.html import HtmlReport
+
+_FILE_TEXT = {
+    "pods": "pod table used", "natural_frequencies": "f_n and zeta by mode label per "
+    "configuration", "modes": "all modes per configuration (f_n, zeta, label, shape)",
+    "frequency_map_height": "f_n over height x mass", "frequency_map_payload":
+    "f_n over mass at fixed heights", "frequency_map_xy": "f_n over the x-y stroke",
+    "harmonic_peaks": "Table 4 analogue per configuration", "harmonic_response":
+    "Section 4 response amplitudes", "resonances": "resonance speeds k f = f_r",
+    "resonance_ranges": "Table 5 analogue", "vibration_ranges": "Table 6 analogue",
+    "safe_map": "safe share per configuration and cut", "safe_bands": "safe spindle-speed "
+    "bands", "chatter": "chatter limits", "comparison": "paper Tables 3-6 against ours",
+    UFF_NAME.removesuffix(".uff"): "Section 4 receptance FRFs (6 DOFs x 6 loads), UFF 58",
+}
+
+
+def _columns(table: _Table, names: Sequence[str]) -> list[str]:
+    return [n for n in names if n in table.units]
+
+
+def _show(report: HtmlReport, table: _Table, columns: Sequence[str], *,
+          rows: Sequence[Mapping[str, Any]] | None = None, headers: Mapping[str, str] = {},
+          units: Mapping[str, str] = {}, formats: Mapping[str, Any] = {},
+          scale: Mapping[str, float] = {}, caption: str, id: str | None = None) -> None:
+    chosen = list(table.rows if rows is None else rows)
+
+    def shown(mapping: Mapping[str, Any]) -> dict[str, Any]:
+        return {k: v for k, v in mapping.items() if k in columns}
+
+    report.table(chosen, columns=list(columns), headers=shown(headers), units=shown(units),
+                 formats=shown(formats), scale=shown(scale),
+                 row_keys=[r["key"] for r in chosen], key_prefix=table.name, caption=caption,
+                 id=id)
+
+
+def _comparison_section(report: HtmlReport, table: _Table, number: int, *, unit: str | None,
+                        percent: bool, caption: str) -> None:
+    rows = [r for r in table.rows if r["table"] == number]
+    columns = ["case", "quantity", "statistic", "basis", "paper", "paper_fem", "ours",
+               "deviation" if percent else "ratio"]
+    if all(r["paper_fem"] is None for r in rows):
+        columns.remove("paper_fem")
+    if number == 3:
+        columns.remove("statistic")
+    if len({r["case"] for r in rows}) == 1:
+        columns.remove("case")
+    shown_unit: dict[str, str] = {} if unit is None else {
+        c: unit for c in ("paper", "paper_fem", "ours") if c in columns}
+    number_format = {3: ".1f", 5: ".4g"}.get(number, ".3e")
+    formats: dict[str, Any] = {c: number_format for c in ("paper", "paper_fem", "ours")
+                               if c in columns}
+    if percent:
+        formats["deviation"] = lambda v: f"{v * 100:+.1f} %"
+    else:
+        formats["ratio"] = ".3g"
+    _show(report, table, columns, rows=rows,
+          headers={"paper": "paper", "paper_fem": "paper FEM", "ours": "ours",
+                   "deviation": "deviation", "ratio": "ours / paper", "basis": "ours is",
+                   "quantity": "paper row" if number == 3 else "DOF"},
+          units=shown_unit, formats=formats, caption=caption, id=f"table{number}-comparison")
+
+
+def _build(study: PlatformStudy, tables: Mapping[str, _Table],
+           files: Sequence[tuple[str, str, str]], provenance: Mapping[str, Any]) -> HtmlReport:
+    milling = study.milling
+    natural = tables["natural_frequencies"]
+    comparison = tables["comparison"]
+    harmonic = study.harmonic
+    lowest = min(range(len(study.modes)), key=lambda i: float(study.modes[i].f_n[0]))
+    low_cfg = study.configurations[lowest]
+    lateral = harmonic.resonance_of("u_x")
+    t3 = {(r.case, r.quantity): r for r in study.comparison_of(3)}
+    section4 = next((c for c in study.configurations
+                     if np.allclose(c.pose.position, harmonic.case.position)
+                     and np.isclose(c.mass, harmonic.case.mass)), None)
+
+    report = HtmlReport("Hexapod table: platform vibration report",
+                        subtitle=f"{len(study.configurations)} configurations, "
+                        f"{len(milling.operations)} cuts, pod table with "
+                        f"{study.pods.n_rows} tested lengths "
+                        f"({study.pods.pod_length.min() * _MM:.1f}–"
+                        f"{study.pods.pod_length.max() * _MM:.1f} mm)")
+    report.section("Summary", id="summary")
+    report.paragraph(
+        "The moving platform is a rigid body on six pods, each a spring-damper with K_T(L) and "
+        "C_T(L) from the pod table at its own length (paper Sections 1, 3, 4). This report "
+        "gives its natural frequencies and mode shapes over the workspace and payload, the "
+        "harmonic response of the paper's Section 4, the vibration under the paper's milling "
+        "cuts with a safe-operation map (Sections 5–7), chatter limits, and a comparison with "
+        "the paper's Tables 3–6. Every table is also written as CSV and JSON beside this file.")
+    flags = [("info", f"Lowest natural frequency {float(study.modes[lowest].f_n[0]):.1f} Hz "
+              f"({study.modes[lowest].labels[0]}) at configuration {low_cfg.number}, "
+              f"{low_cfg.label}.")]
+    if section4 is not None and (f"configuration {section4.number}", "along x") in t3:
+        row = t3[(f"configuration {section4.number}", "along x")]
+        flags.append(("ok" if abs(lateral / row.paper - 1) < 0.02 else "warning",
+                      f"Section 4 case: lateral resonance at {lateral:.2f} Hz (paper Table 3 "
+                      f"{row.paper:g} Hz analytical, {row.paper_fem:g} Hz FEM)."))
+    lateral_dev = _largest_deviation(study.comparison_of(3), ("along x", "along y"))
+    flags.append(("ok" if abs(lateral_dev) <= 0.02 else "warning",
+                  f"Paper Table 3, lateral modes: largest deviation {_pct(lateral_dev)} "
+                  "(inertia-free check, 2 % expected with the paper's pods)."))
+    safe_rows = tables["safe_map"].rows
+    if safe_rows:
+        share = [r["safe_fraction_forced"] for r in safe_rows]
+        flags.append(("info", f"Forced vibration within {milling.safe_map.limit * _MICRO:g} µm "
+                      f"over {_span([s * 100 for s in share], '.0f')} % of "
+                      f"{_rpm_range(study)}, depending on configuration and cut."))
+    critical = milling.critical_depth
+    if critical is not None:
+        shallowest = min(c.axial_depth for c in milling.conditions)
+        if float(critical.max()) < shallowest:
+            flags.append(("warning", "Chatter: the absolute stable depth at the tool point "
+                          f"({_span(list(critical.ravel() * _MM), '.3g')} mm) is below every "
+                          f"cut's depth (from {shallowest * _MM:g} mm): stable only in the "
+                          "lobe pockets."))
+    report.flags(flags, caption="Key results")
+
+    from modalid.plot import plot_pod_table
+
+    report.section("Pod table", id="pods")
+    report.paragraph("Equivalent pod stiffness K_T and damping C_T at the tested pod lengths; "
+                     f"between them the table interpolates ({study.pods.interpolation}).")
+    _show(report, tables["pods"], _columns(tables["pods"], [
+        "label", "pod_length", "f_n", "zeta", "k_t", "c_t"]),
+        headers={"label": "pod test", "pod_length": "pod length", "f_n": "f_n",
+                 "zeta": "ζ", "k_t": "K_T", "c_t": "C_T"},
+        units={"pod_length": "mm", "f_n": "Hz", "k_t": "N/m", "c_t": "N s/m"},
+        scale={"pod_length": _MM}, formats={"pod_length": ".2f", "f_n": ".1f", "zeta": ".4f",
+                                             "k_t": ".4g", "c_t": ".4g"},
+        caption="Pod table")
+    report.figure(plot_pod_table(study.pods), "K_T(L) and C_T(L) with the interpolation "
+                  "used for every pod length", dpi=_DPI)
+
+    report.section("Natural frequencies", id="modes")
+    report.paragraph("Undamped natural frequencies of the six rigid-body modes at Table 2's "
+                     "configurations, labelled by the DOF holding most of the mode's kinetic "
+                     "energy (x, y, z translation; tilt about x, y; torsion about z), with the "
+                     "modal damping ratio from the pods' C_T.")
+    labels = [f"f_{label}" for label in _LABELS]
+    _show(report, natural, ["configuration", "description", *labels, "zeta_x", "zeta_z"],
+          headers={f"f_{label}": label for label in _LABELS} | {
+              "zeta_x": "ζ x", "zeta_z": "ζ z"},
+          units={c: "Hz" for c in labels} | {"zeta_x": "%", "zeta_z": "%"},
+          formats={c: ".1f" for c in labels} | {"zeta_x": ".3f", "zeta_z": ".3f"},
+          scale={"zeta_x": 100.0, "zeta_z": 100.0}, caption="Natural frequencies by mode")
+    report.section("Comparison with paper Table 3", id="table3", level=3)
+    report.paragraph(_table3_text(study))
+    _comparison_section(report, comparison, 3, unit="Hz", percent=True,
+                        caption="Paper Table 3 (natural frequencies) against ours")
+    report.section("All modes", id="all-modes", level=3)
+    modes = tables["modes"]
+    _show(report, modes, ["configuration", "mode", "label", "f_n", "zeta",
+                          "zeta_state_space", "energy_share"],
+          headers={"zeta": "ζ (modal)", "zeta_state_space": "ζ (state space)",
+                   "energy_share": "energy share"},
+          units={"f_n": "Hz", "zeta": "%", "zeta_state_space": "%", "energy_share": "%"},
+          formats={"f_n": ".2f", "zeta": ".3f", "zeta_state_space": ".3f",
+                   "energy_share": ".1f"},
+          scale={"zeta": 100.0, "zeta_state_space": 100.0, "energy_share": 100.0},
+          caption="Every mode; mode shapes in modes.csv / modes.json")
+
+    report.section("Frequency maps over pose and payload", id="maps")
+    report.paragraph("Natural frequencies over the height stroke (centre X = Y = 0) for the "
+                     "two payloads, with the paper's Table 3 (analytical) as squares at its "
+                     "three heights (its values in row order; which row is which mode: "
+                     "Table 3 comparison above).")
+    report.figure(_height_figure(study), "Natural frequency against platform height",
+                  dpi=_DPI)
+    report.figure(_payload_figure(study), "Natural frequency against moving mass at three "
+                  "heights: translations fall as 1/√m, rotations with the payload's inertia",
+                  dpi=_DPI)
+    report.paragraph("Lowest natural frequency over the x-y stroke at three heights. Blank "
+                     "cells are poses the hexapod cannot reach (a pod beyond its length "
+                     "range): the full ±130 mm stroke exists only in the middle of the height "
+                     "range.")
+    report.figure(_xy_figure(study), "Lowest natural frequency over the x-y stroke",
+                  dpi=_DPI)
+
+    report.section("Mode shapes", id="mode-shapes")
+    report.paragraph("The platform drawn on its six pods (grey: at rest; red: displaced along "
+                     "the mode, scaled to be visible), for the stiffest and the softest "
+                     "configuration.")
+    sketch = sorted({0, len(study.configurations) - 1})
+    for index in sketch:
+        report.figure(_mode_figure(study, index), "Mode shapes of configuration "
+                      f"{study.configurations[index].number} "
+                      f"({study.configurations[index].label})", dpi=_DPI)
+
+    case = harmonic.case
+    report.section("Harmonic response (paper Section 4)", id="harmonic")
+    report.paragraph(
+        f"F = {list(case.force)} N and M = {list(case.moment)} N m at the {{P}} origin, pose "
+        f"Z = {case.position[2] * _MM:g} mm, {case.mass:g} kg, {case.f_min:g}–{case.f_max:g} "
+        f"Hz on a {case.f_step:g} Hz grid plus {case.resonance_points} points across every "
+        f"mode's half-power band. The lateral resonance is at {lateral:.2f} Hz. The FRFs "
+        f"(6 DOFs × 6 load components) are in {UFF_NAME} (UFF 58).")
+    report.figure(_harmonic_figure(study), "Amplitude of the platform DOFs, Section 4 case",
+                  dpi=_DPI)
+    peaks = tables["harmonic_peaks"]
+    _show(report, peaks, ["configuration", "height", "mass", "grid_peak_u_x", "peak_u_x",
+                          "peak_frequency_u_x", "grid_peak_u_z", "peak_u_z",
+                          "peak_frequency_u_z"],
+          headers={"grid_peak_u_x": "u_x, 1 Hz grid", "peak_u_x": "u_x, resolved",
+                   "peak_frequency_u_x": "at", "grid_peak_u_z": "u_z, 1 Hz grid",
+                   "peak_u_z": "u_z, resolved", "peak_frequency_u_z": "at"},
+          units={"height": "mm", "mass": "kg", "grid_peak_u_x": "mm", "peak_u_x": "mm",
+                 "peak_frequency_u_x": "Hz", "grid_peak_u_z": "mm", "peak_u_z": "mm",
+                 "peak_frequency_u_z": "Hz"},
+          scale={"height": _MM, "grid_peak_u_x": _MM, "peak_u_x": _MM, "grid_peak_u_z": _MM,
+                 "peak_u_z": _MM},
+          formats={"height": ".0f", "mass": ".1f", "peak_frequency_u_x": ".2f",
+                   "peak_frequency_u_z": ".2f", "grid_peak_u_x": ".4g", "peak_u_x": ".4g",
+                   "grid_peak_u_z": ".4g", "peak_u_z": ".4g"},
+          caption="Largest amplitude under the Section 4 load at every configuration")
+    report.section("Comparison with paper Table 4", id="table4", level=3)
+    report.paragraph(_table4_text(study))
+    _comparison_section(report, comparison, 4, unit=None, percent=False,
+                        caption="Paper Table 4 (read in m and rad) against ours, 1 Hz grid")
+
+    report.section("Milling: vibration ranges", id="milling")
+    cut = milling.conditions[0]
+    report.paragraph(
+        "Steady-state platform vibration under the paper's cuts (Ti6Al4V, "
+        f"{cut.n_teeth}-flute {cut.diameter * _MM:g} mm end mill; roughing a = 4 mm, f_z = 0.15 "
+        "mm; finishing a = 1 mm, f_z = 0.10 mm; a_e = 20 mm), summed over the harmonics of the "
+        f"tooth-passing frequency, over {milling.sweep.spindle_speed_rpm.size} spindle speeds "
+        f"in {_rpm_range(study)} including every resonance speed. Amplitude is half the "
+        "peak-to-peak range over a tooth period.")
+    report.figure(_ranges_figure(study), "Translation amplitude against spindle speed: band "
+                  "from the least to the most affected configuration, with the amplitude "
+                  "limit", dpi=_DPI)
+    worst = int(np.argmax(milling.sweep.amplitude[:, :, 0].max(axis=(1, 2))))
+    report.figure(_sweep_figure(study, worst), "All six DOFs against spindle speed for the "
+                  f"most affected configuration ({study.configurations[worst].label})",
+                  dpi=_DPI)
+    report.section("Comparison with paper Table 5", id="table5", level=3)
+    report.paragraph(_table5_text(study))
+    _comparison_section(report, comparison, 5, unit="Hz", percent=False,
+                        caption="Paper Table 5 (resonance frequencies) against ours")
+    report.section("Comparison with paper Table 6", id="table6", level=3)
+    report.paragraph(_table6_text(study))
+    _comparison_section(report, comparison, 6, unit=None, percent=False,
+                        caption="Paper Table 6 (vibration ranges, m and rad) against ours")
+
+    report.section("Safe-operation map", id="safe-map")
+    report.paragraph(_safe_text(study, safe_rows))
+    report.figure(_safe_figure(study), "Spindle speeds at which every translation amplitude "
+                  "stays within the limit (forced vibration), per configuration", dpi=_DPI)
+    safe_table = tables["safe_map"]
+    distinct = {milling.operations[o] for o in _distinct_cuts(study)}
+    shown_rows = [r for r in safe_table.rows if r["operation"] in distinct]
+    _show(report, safe_table, ["configuration", "operation", "safe_fraction_forced",
+                               "safe_fraction", "n_bands_forced", "safe_above"],
+          rows=shown_rows,
+          headers={"safe_fraction_forced": "safe, forced vibration",
+                   "safe_fraction": "safe, with chatter", "n_bands_forced": "safe bands",
+                   "safe_above": "safe above"},
+          units={"safe_fraction_forced": "%", "safe_fraction": "%", "safe_above": "rpm"},
+          scale={"safe_fraction_forced": 100.0, "safe_fraction": 100.0},
+          formats={"safe_fraction_forced": ".1f", "safe_fraction": ".1f",
+                   "safe_above": ".0f"},
+          caption="Share of the spindle-speed range that is safe (every cut and the bands: "
+          "safe_map.csv, safe_bands.csv)")
+
+    if milling.lobes is not None:
+        report.section("Chatter stability", id="chatter")
+        report.paragraph("Regenerative chatter at the tool point from the platform's "
+                         "tool-point receptance (zero-order method of Altintas and Budak, "
+                         "rigid tool), for the stiffest and the softest configuration; dashed: "
+                         "the cuts' axial depths.")
+        for index in sketch:
+            report.figure(_lobes_figure(study, index), "Stability limit against spindle "
+                          f"speed, configuration {study.configurations[index].number}",
+                          dpi=_DPI)
+        chatter = tables["chatter"]
+        _show(report, chatter, ["configuration", "operation", "axial_depth", "critical_depth",
+                                "stable_fraction"],
+              rows=[r for r in chatter.rows if r["operation"] in distinct],
+              headers={"axial_depth": "cut depth", "critical_depth": "absolute stable depth",
+                       "stable_fraction": "stable share"},
+              units={"axial_depth": "mm", "critical_depth": "mm", "stable_fraction": "%"},
+              scale={"axial_depth": _MM, "critical_depth": _MM, "stable_fraction": 100.0},
+              formats={"axial_depth": ".3g", "critical_depth": ".3g",
+                       "stable_fraction": ".1f"},
+              caption="Chatter limits at the tool point")
+
+    report.section("Machine-readable outputs", id="outputs")
+    report.paragraph("Beside this file: every table as CSV (header 'name [unit]') and JSON "
+                     "(with a 'units' object), and the Section 4 FRFs as UFF 58. Re-running "
+                     "gives byte-identical data files; only this page carries the date.")
+    report.table([{"file": name, "content": text, "sha256": digest}
+                  for name, text, digest in files], columns=["file", "content", "sha256"],
+                 headers={"sha256": "SHA-256"}, caption="Data files", id="output-files")
+    extra: dict[str, Any] = {"study settings": _settings_text(study)}
+    if study.pods.provenance:
+        extra["pod table origin"] = dict(study.pods.provenance)
+    report.provenance({**provenance, **extra})
+    return report
+
+
+def _sha256(text: str | bytes) -> str:
+    data = text.encode("utf-8") if isinstance(text, str) else text
+    return hashlib.sha256(data).hexdigest()
+
+
+def _folder(out_dir: str | Path) -> Path:
+    folder = Path(out_dir)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputPathError(f"{folder}: cannot create the output folder ({err})") from err
+    return folder
+
+
+def _write_data(study: PlatformStudy, folder: Path, tables: Mapping[str, _Table],
+                inputs: Sequence[str | Path]) -> dict[str, str]:
+    digests = {}
+    for name in TABLES:
+        table = tables[name]
+        for suffix, text in (("json", table.to_json()), ("csv", table.to_csv())):
+            atomic_write_text(folder / f"{name}.{suffix}", text, inputs=inputs)
+            digests[f"{name}.{suffix}"] = _sha256(text)
+    uff = write_uff_frf(study.harmonic.frf, folder / UFF_NAME, inputs=inputs)
+    digests[UFF_NAME] = _sha256(uff.read_bytes())
+    return digests
+
+
+def write_platform_data(study: PlatformStudy, out_dir: str | Path, *,
+                        inputs: Sequence[str | Path] = ()) -> dict[str, str]:
+    """Write the data files of the report (every table as CSV and JSON, and the UFF FRFs).
+
+    Parameters
+    ----------
+    study : PlatformStudy
+    out_dir : path
+        Folder to write into (created if missing); each file is written atomically.
+    inputs : sequence of path
+        Files that must never be overwritten.
+
+    Returns
+    -------
+    dict
+        File name -> SHA-256 of its content, in the order written.
+
+    Raises
+    ------
+    OutputPathError
+        A file cannot be written or would overwrite one of ``inputs``.
+    """
+    folder = _folder(out_dir)
+    return _write_data(study, folder, platform_tables(study), inputs)
+
+
+def _input_files(provenance: Mapping[str, Any]) -> list[Path]:
+    return [Path(str(f["path"] if isinstance(f, Mapping) else f[0]))
+            for f in provenance.get("files", ())]
+
+
+def write_platform_report(study: PlatformStudy, out_dir: str | Path, *,
+                          provenance: Mapping[str, Any]) -> Path:
+    """Write the platform report and its data files into ``out_dir``.
+
+    Parameters
+    ----------
+    study : PlatformStudy
+        From :func:`hexvib.study.run_platform_study`.
+    out_dir : path
+        Folder to write into (created if missing); files of the same names are replaced,
+        each atomically; the HTML is written last.
+    provenance : mapping
+        Shown in the report's provenance block (:meth:`HtmlReport.provenance`: ``date``,
+        ``command``, ``files``, ``settings``, ``versions`` ...); the study settings are
+        added. Nothing of it enters the data files. The ``files`` are never overwritten.
+
+    Returns
+    -------
+    pathlib.Path
+        The HTML report, ``out_dir / "platform_report.html"``.
+
+    Raises
+    ------
+    OutputPathError
+        A file cannot be written, or would overwrite an input listed in
+        ``provenance["files"]``.
+    """
+    folder = _folder(out_dir)
+    inputs = _input_files(provenance)
+    tables = platform_tables(study)
+    digests = _write_data(study, folder, tables, inputs)
+    files = [(name, _FILE_TEXT[name.rsplit(".", 1)[0]], digest)
+             for name, digest in digests.items()]
+    report = _build(study, tables, files, provenance)
+    return report.write(folder / REPORT_NAME, inputs=inputs)
