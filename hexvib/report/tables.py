@@ -30,7 +30,6 @@ _ROUND_OFF = 1e-12  # mode-shape components below this share of the largest are 
 _LABELS = tuple(label.value for label in ModeLabel)
 _SHAPE_UNITS = ("kg^-1/2",) * 3 + ("rad kg^-1/2 m^-1",) * 3
 _MM, _MICRO = 1e3, 1e6
-_DPI = 100.0
 
 
 def _value(value: Any) -> Any:

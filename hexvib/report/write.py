@@ -22,7 +22,6 @@ from hexvib.report.figures import (
     _xy_figure,
 )
 from hexvib.report.tables import (
-    _DPI,
     _LABELS,
     _MICRO,
     _MM,
@@ -50,6 +49,7 @@ from modalid.io.atomic import atomic_write_text
 from modalid.io.uff import write_uff_frf
 from modalid.report.html import HtmlReport
 
+_DPI = 100.0  # resolution of the embedded figures [dots per inch]
 _FILE_TEXT = {
     "pods": "pod table used", "natural_frequencies": "f_n and zeta by mode label per "
     "configuration", "modes": "all modes per configuration (f_n, zeta, label, shape)",
