@@ -337,3 +337,26 @@ def test_polynomial_roots_known_truth(k: int, j: int) -> None:
         assert roots.size == truth.size
         assert np.max(np.min(distance, axis=1)) < 1e-10
         assert np.max(np.min(distance, axis=0)) < 1e-10
+
+
+@pytest.mark.parametrize("order", [0, 1, 2])
+def test_basis_derivatives_match_central_differences(order: int) -> None:
+    """d(column)/d(omega_n, zeta) of the modal basis (Re A and Im A columns of each mode)
+    equals the central difference of :func:`basis` (truncation error ~h^2: 1e-7 relative)."""
+    from modalid.identify import _modal
+
+    omega = 2 * np.pi * np.linspace(200.0, 3000.0, 301)
+    omega_n = 2 * np.pi * np.array([700.0, 1500.0, 1545.0])
+    zeta = np.array([0.02, 0.01, 0.05])
+    analytic = _modal.basis_derivatives(omega, omega_n, zeta, order)  # (f, r, p, c)
+    for r in range(omega_n.size):
+        for p, (values, h) in enumerate(((omega_n, 1e-6 * omega_n[r]), (zeta, 1e-6 * zeta[r]))):
+            plus, minus = values.copy(), values.copy()
+            plus[r] += h
+            minus[r] -= h
+            args = [(plus, zeta), (minus, zeta)] if p == 0 else [(omega_n, plus), (omega_n, minus)]
+            hi = _modal.basis(omega, *args[0], order, residuals=False)[:, 2 * r : 2 * r + 2]
+            lo = _modal.basis(omega, *args[1], order, residuals=False)[:, 2 * r : 2 * r + 2]
+            numeric = (hi - lo) / (2 * h)
+            scale = np.max(np.abs(numeric))
+            np.testing.assert_allclose(analytic[:, r, p, :], numeric, rtol=0, atol=1e-7 * scale)
