@@ -1,0 +1,281 @@
+"""Read and write FRFs (and coherence) as CSV (see :mod:`modalid.io.csv`)."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from modalid.errors import ChannelError, InputFileError, UnitError
+from modalid.frf import FRF, FRFQuantity
+from modalid.io._common import (
+    check_finite,
+    format_tokens,
+    parse_frequency,
+    require_file,
+    source_files,
+    split_number_unit,
+)
+from modalid.io.atomic import atomic_write
+from modalid.io.csv.layout import _PAIR, _PHASE_UNITS, _Header, _read_header, _split_column
+from modalid.io.csv.parse import _check_missing, _read_block, _trim_blank_tail
+from modalid.io.csv.records import _check_writable_name
+from modalid.records import Channel, Source
+from modalid.units import Quantity, parse_unit
+
+
+def _frf_unit(text: str | None, column: str, path: Path) -> tuple[Quantity, Quantity, float]:
+    if not text:
+        raise UnitError("", f"{path}: column '{column}' has no unit [output unit/input unit]")
+    head, sep, tail = text.rpartition("/")
+    try:
+        if not sep:
+            raise UnitError(text, f"'{text}' is not <output unit>/<input unit>")
+        out_q, out_f = parse_unit(head.strip().strip("()"))
+        in_q, in_f = parse_unit(tail.strip().strip("()"))
+    except UnitError as err:
+        raise UnitError(err.unit, f"{path}: column '{column}': {err}") from err
+    if not out_q.is_motion or not in_q.is_load:
+        raise UnitError(text, f"{path}: column '{column}': an FRF is motion over force or "
+                        f"moment, not {out_q.value} / {in_q.value}")
+    return out_q, in_q, out_f / in_f
+
+
+def _frf_channels(
+    header: _Header, names: Sequence[str], path: Path
+) -> tuple[list[str], list[str]]:
+    outputs = list(header.specs["output"])
+    inputs = list(header.specs["input"])
+    if outputs and inputs:
+        return outputs, inputs
+    for name in names:
+        match = _PAIR.match(name)
+        if match:
+            if match.group(1) not in outputs:
+                outputs.append(match.group(1))
+            if match.group(2) not in inputs:
+                inputs.append(match.group(2))
+    if not outputs or not inputs:
+        raise InputFileError(path, "no FRF columns ('<output>/<input> re' ...) found",
+                             f"line {header.column_line}")
+    return outputs, inputs
+
+
+def read_csv_frf(path: str | Path) -> FRF:
+    """FRF from a CSV file in the FRF layout of this module.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file.
+
+    Returns
+    -------
+    FRF
+        Values in SI units, form from the ``quantity`` header or the units, coherence where
+        every output has a ``coherence <out>`` column.
+
+    Raises
+    ------
+    InputFileError, ChannelError, UnitError
+        Missing / unknown / unused columns, missing or NaN values, a frequency axis that does
+        not increase, unknown or inconsistent units.
+    """
+    path = require_file(path)
+    header = _read_header(path)
+    raw = [_split_column(c) for c in header.columns]
+    names = [n for n, _ in raw]
+    units = {n: u for n, u in raw}
+    for name in names:
+        if names.count(name) > 1:
+            raise ChannelError(name, f"duplicated column (line {header.column_line})", path)
+    freq_name = next((n for n in names if n.lower() in ("freq", "frequency", "f")), None)
+    if freq_name is None:
+        raise InputFileError(path, "no 'freq [Hz]' column", f"line {header.column_line}")
+    freq_factor = parse_frequency(f"1 {units[freq_name] or 'Hz'}")
+    output_names, input_names = _frf_channels(header, names, path)
+    used = {freq_name}
+    plan: dict[tuple[int, int], tuple[str, str, str, float]] = {}
+    out_quantities: dict[str, Quantity] = {}
+    in_quantities: dict[str, Quantity] = {}
+    for o, out in enumerate(output_names):
+        for i, inp in enumerate(input_names):
+            stem = f"{out}/{inp}"
+            if f"{stem} re" in units and f"{stem} im" in units:
+                form, first, second = "reim", f"{stem} re", f"{stem} im"
+            elif f"{stem} mag" in units and f"{stem} phase" in units:
+                form, first, second = "magphase", f"{stem} mag", f"{stem} phase"
+            else:
+                raise ChannelError(stem, f"no '{stem} re' / 'im' (or 'mag' / 'phase') columns",
+                                   path)
+            out_q, in_q, factor = _frf_unit(units[first], first, path)
+            if form == "reim" and units[second] != units[first]:
+                raise UnitError(str(units[second]), f"{path}: '{second}' and '{first}' have "
+                                "different units")
+            if form == "magphase":
+                phase_unit = (units[second] or "").strip().lower()
+                if phase_unit not in _PHASE_UNITS:
+                    raise UnitError(phase_unit, f"{path}: column '{second}' needs [deg] or [rad]")
+            if out_quantities.setdefault(out, out_q) is not out_q or \
+                    in_quantities.setdefault(inp, in_q) is not in_q:
+                raise UnitError(str(units[first]), f"{path}: column '{first}': units differ "
+                                "from the other columns of the same channel")
+            plan[(o, i)] = (form, first, second, factor)
+            used.update((first, second))
+    coherence_names = [f"coherence {out}" for out in output_names]
+    present = [c for c in coherence_names if c in units]
+    if present and len(present) != len(coherence_names):
+        missing = ", ".join(c for c in coherence_names if c not in units)
+        raise ChannelError(missing, "coherence columns must be given for every output", path)
+    used.update(present)
+    unused = [n for n in names if n not in used]
+    if unused:
+        raise InputFileError(path, f"columns {unused} are not part of the FRF layout",
+                             f"line {header.column_line}")
+
+    values = _trim_blank_tail(_read_block(path, names, header.first_line - 1))
+    _check_missing(values, names, path, header.first_line, at_end=True)
+    check_finite(values.T, names, path, first_line=header.first_line)
+    column = {name: values[:, k] for k, name in enumerate(names)}
+    freq = column[freq_name] * freq_factor
+    steps = np.diff(freq)
+    if np.any(steps <= 0):
+        row = int(np.argmax(steps <= 0)) + 1
+        raise InputFileError(path, f"frequency does not increase: {freq[row]:g} Hz follows "
+                             f"{freq[row - 1]:g} Hz", f"line {header.first_line + row}")
+    frf_values = np.empty((len(output_names), len(input_names), freq.size), np.complex128)
+    for (o, i), (form, first, second, factor) in plan.items():
+        if form == "reim":
+            frf_values[o, i] = (column[first] + 1j * column[second]) * factor
+        else:
+            phase = column[second] * _PHASE_UNITS[(units[second] or "").strip().lower()]
+            frf_values[o, i] = column[first] * np.exp(1j * phase) * factor
+    orders = {q.derivative_order for q in out_quantities.values()}
+    if len(orders) != 1:
+        raise UnitError("", f"{path}: outputs of different derivative order in one FRF")
+    quantity = FRFQuantity.from_order(int(orders.pop() or 0))
+    entries = header.entries
+    estimator = entries.get("estimator", "file")
+    if estimator not in ("H1", "H2", "Hv", "model", "file"):
+        raise InputFileError(path, f"unknown estimator '{estimator}'")
+    if "quantity" in entries and FRFQuantity(entries["quantity"].strip().lower()) != quantity:
+        raise UnitError(entries["quantity"], f"{path}: header quantity "
+                        f"'{entries['quantity']}' does not fit the units ({quantity.value})")
+    outputs = tuple(
+        _spec_channel(name, out_quantities[name], header.specs["output"].get(name, {}), path)
+        for name in output_names
+    )
+    inputs = tuple(
+        _spec_channel(name, in_quantities[name], header.specs["input"].get(name, {}), path)
+        for name in input_names
+    )
+    try:
+        n_averages = int(entries["n_averages"]) if "n_averages" in entries else None
+        decay = (split_number_unit(entries["window_decay_rate"])[0]
+                 if "window_decay_rate" in entries else 0.0)
+    except ValueError as err:
+        raise InputFileError(path, f"bad header value: {err}") from err
+    return FRF(
+        freq=freq,
+        values=frf_values,
+        quantity=quantity,
+        outputs=outputs,
+        inputs=inputs,
+        coherence=np.vstack([column[c] for c in coherence_names]) if present else None,
+        estimator=estimator,  # type: ignore[arg-type]
+        n_averages=n_averages,
+        window_decay_rate=decay,
+        source=Source.from_file(path),
+    )
+
+
+def _spec_channel(name: str, quantity: Quantity, spec: Mapping[str, str], path: Path) -> Channel:
+    declared = spec.get("quantity")
+    if declared and declared.strip().lower() != quantity.value:
+        raise UnitError(declared, f"{path}: '{name}' is declared {declared} but its units "
+                        f"measure {quantity.value}")
+    try:
+        node = int(spec["node"]) if spec.get("node") else None
+    except ValueError as err:
+        raise InputFileError(path, f"'{name}': node '{spec['node']}' is not an integer") from err
+    return Channel(name, quantity, node=node, direction=spec.get("direction") or None)
+
+
+def write_csv_frf(
+    frf: FRF,
+    path: str | Path,
+    *,
+    form: Literal["reim", "magphase"] = "reim",
+    inputs: Sequence[str | Path] = (),
+) -> Path:
+    """Write an FRF (and its coherence) as CSV in the FRF layout of this module.
+
+    Parameters
+    ----------
+    frf : FRF
+        The FRF, SI units.
+    path : str or Path
+        Output file, written atomically; never one of ``inputs`` or the FRF's sources.
+    form : {"reim", "magphase"}
+        Real and imaginary parts (lossless), or magnitude and phase [deg] (relative error
+        ~1e-15 from the trigonometry).
+    inputs : sequence of str or Path
+        Further files that must not be overwritten.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    path = Path(path)
+    if form not in ("reim", "magphase"):
+        raise ValueError(f"form must be 'reim' or 'magphase', got {form!r}")
+    lines = [
+        f"# quantity: {frf.quantity.value}",
+        f"# estimator: {frf.estimator}",
+    ]
+    if frf.n_averages is not None:
+        lines.append(f"# n_averages: {frf.n_averages}")
+    lines.append(f"# window_decay_rate: {frf.window_decay_rate!r} 1/s")
+    for kind, channels in (("output", frf.outputs), ("input", frf.inputs)):
+        for channel in channels:
+            _check_writable_name(channel.name, path)
+            if "/" in channel.name:
+                raise ChannelError(channel.name, "cannot be written in a CSV FRF column "
+                                   "name (no '/')", path)
+            tokens = {"quantity": channel.quantity.value}
+            if channel.node is not None:
+                tokens["node"] = str(channel.node)
+            if channel.direction is not None:
+                tokens["direction"] = channel.direction
+            lines.append(f"# {kind} {channel.name}: {format_tokens(tokens)}")
+    data: dict[str, NDArray[np.float64]] = {"freq [Hz]": frf.freq}
+    for o, out in enumerate(frf.outputs):
+        for i, inp in enumerate(frf.inputs):
+            stem, unit = f"{out.name}/{inp.name}", f"{out.unit}/{inp.unit}"
+            value = frf.values[o, i]
+            if form == "reim":
+                data[f"{stem} re [{unit}]"] = value.real
+                data[f"{stem} im [{unit}]"] = value.imag
+            else:
+                data[f"{stem} mag [{unit}]"] = np.abs(value)
+                data[f"{stem} phase [deg]"] = np.degrees(np.angle(value))
+    if frf.coherence is not None:
+        for o, out in enumerate(frf.outputs):
+            data[f"coherence {out.name} [1]"] = frf.coherence[o]
+    buffer = io.StringIO()
+    buffer.write("\n".join(lines) + "\n")
+    pd.DataFrame(data).to_csv(buffer, index=False, lineterminator="\n")
+    text = buffer.getvalue()
+
+    def write(temporary: Path) -> None:
+        with open(temporary, "w", encoding="utf-8", newline="") as handle:
+            handle.write(text)
+
+    atomic_write(path, write, inputs=(*inputs, *source_files(frf)))
+    return path

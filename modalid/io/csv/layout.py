@@ -1,0 +1,264 @@
+"""CSV header block and record layout: channel names, units, sensitivities and rate."""
+
+from __future__ import annotations
+
+import csv as _csv
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from modalid.errors import ChannelError, InputFileError, UnitError
+from modalid.io._common import (
+    load_sidecar,
+    parse_frequency,
+    parse_tokens,
+    parse_value,
+    resolve_voltage,
+    sidecar_of,
+)
+from modalid.records import Channel
+from modalid.units import Quantity, parse_unit
+
+_SPECIAL = re.compile(r"^(channel|output|input)\s+(.+?)\s*:\s*(.*)$", re.IGNORECASE)
+_ENTRY = re.compile(r"^([A-Za-z_][\w .-]*?)\s*:\s*(.*)$")
+_COLUMN = re.compile(r"^\s*(.*?)\s*(?:\[([^\]]*)\])?\s*$")
+_PAIR = re.compile(r"^(.+)/(.+?) (re|im|mag|phase)$")
+_TIME_NAMES = ("time", "t")
+_TIME_UNITS = {None: 1.0, "": 1.0, "s": 1.0, "ms": 1e-3}
+_PHASE_UNITS = {"deg": np.pi / 180.0, "rad": 1.0}
+_CHANNEL_KEYS = {"quantity", "unit", "sensitivity", "node", "direction"}
+_SIDECAR_KEYS = {"fs", "pod_length", "channels", "metadata"}
+_RESERVED = {"fs", "pod_length", "quantity", "estimator", "n_averages", "window_decay_rate"}
+_NAN_TEXT = {"nan", "-nan", "+nan", "na", "n/a", "null"}
+TIME_TOLERANCE = 0.05  # allowed deviation of a time stamp from the grid [sampling intervals]
+RATE_SNAP = 1e-5  # relative distance of a rate from an integer within which it is rounded
+_CHUNK_ROWS = 1 << 16
+
+
+@dataclass
+class _Header:
+    path: Path
+    entries: dict[str, str] = field(default_factory=dict)  # lower-case known keys + metadata
+    metadata: dict[str, str] = field(default_factory=dict)
+    specs: dict[str, dict[str, dict[str, str]]] = field(
+        default_factory=lambda: {"channel": {}, "output": {}, "input": {}}
+    )
+    column_line: int = 0  # 1-based line of the column row
+    columns: list[str] = field(default_factory=list)
+
+    @property
+    def first_line(self) -> int:
+        """1-based file line of the first data row."""
+        return self.column_line + 1
+
+
+def _read_header(path: Path) -> _Header:
+    header = _Header(path)
+    with open(path, encoding="utf-8-sig", newline="") as handle:
+        for number, line in enumerate(handle, start=1):
+            text = line.strip()
+            if not text:
+                continue
+            if not text.startswith("#"):
+                header.column_line = number
+                header.columns = next(_csv.reader([line.rstrip("\r\n")]))
+                return header
+            body = text[1:].strip()
+            special = _SPECIAL.match(body)
+            if special:
+                kind, name, spec = special.group(1).lower(), special.group(2), special.group(3)
+                if name in header.specs[kind]:
+                    raise ChannelError(name, f"{kind} declared twice (line {number})", path)
+                header.specs[kind][name] = parse_tokens(spec)
+                continue
+            entry = _ENTRY.match(body)
+            if entry:
+                key, value = entry.group(1).strip(), entry.group(2).strip()
+                target = header.entries if key.lower() in _RESERVED else header.metadata
+                key = key.lower() if key.lower() in _RESERVED else key
+                if key in target:
+                    raise InputFileError(path, f"header key '{key}' given twice", f"line {number}")
+                target[key] = value
+    raise InputFileError(path, "no column row after the header block")
+
+
+def _merge_sidecar(header: _Header) -> None:
+    side_path = sidecar_of(header.path)
+    if side_path is None:
+        return
+    side = load_sidecar(side_path)
+    unknown = set(side) - _SIDECAR_KEYS
+    if unknown:
+        raise InputFileError(side_path, f"unknown keys {sorted(unknown)} "
+                             f"(known: {sorted(_SIDECAR_KEYS)})")
+
+    def conflict(what: str) -> InputFileError:
+        return InputFileError(side_path, f"{what} is given both here and in {header.path.name}")
+
+    for key in ("fs", "pod_length"):
+        if key in side:
+            if key in header.entries:
+                raise conflict(key)
+            header.entries[key] = str(side[key])
+    for key, value in dict(side.get("metadata", {})).items():
+        if key in header.metadata:
+            raise conflict(f"metadata '{key}'")
+        header.metadata[key] = str(value)
+    for name, spec in dict(side.get("channels", {})).items():
+        target = header.specs["channel"].setdefault(name, {})
+        for key, value in dict(spec).items():
+            if key.lower() in target:
+                raise conflict(f"{key} of channel '{name}'")
+            target[key.lower()] = str(value)
+
+
+def _split_column(raw: str) -> tuple[str, str | None]:
+    match = _COLUMN.match(raw)
+    assert match is not None  # the pattern matches any string
+    return match.group(1), match.group(2)
+
+
+@dataclass(frozen=True)
+class _Layout:
+    path: Path
+    first_line: int
+    n_columns: int
+    column_names: tuple[str, ...]  # name of every table column (channel name or "time")
+    channels: tuple[Channel, ...]
+    channel_columns: tuple[int, ...]
+    factors: NDArray[np.float64]  # stored value * factor = SI, per channel
+    time_column: int | None
+    time_factor: float
+    fs: float | None
+    pod_length: float | None
+    metadata: Mapping[str, str]
+
+
+def _parse_channel(
+    name: str,
+    column_unit: str | None,
+    spec: Mapping[str, str],
+    sensitivity: str | None,
+    path: Path,
+) -> tuple[Channel, float]:
+    unknown = set(spec) - _CHANNEL_KEYS
+    if unknown:
+        raise InputFileError(path, f"channel '{name}': unknown keys {sorted(unknown)} "
+                             f"(known: {sorted(_CHANNEL_KEYS)})")
+    spec_unit = spec.get("unit") or None
+    unit = column_unit or spec_unit
+    if not unit:
+        raise UnitError("", f"{path}: channel '{name}' has no unit (write '{name} [unit]' or "
+                        "unit= in the header)")
+    try:
+        quantity, factor = parse_unit(unit)
+        if column_unit and spec_unit and parse_unit(spec_unit) != (quantity, factor):
+            raise UnitError(spec_unit, f"the column says '{column_unit}', the header "
+                            f"'{spec_unit}'")
+    except UnitError as err:
+        raise UnitError(err.unit, f"{path}: channel '{name}': {err}") from err
+    quantity, factor, applied = resolve_voltage(
+        name, quantity, factor, sensitivity or spec.get("sensitivity"), path
+    )
+    declared = spec.get("quantity")
+    if declared:
+        try:
+            wanted = Quantity(declared.strip().lower())
+        except ValueError as err:
+            known = ", ".join(q.value for q in Quantity)
+            raise UnitError(declared, f"{path}: channel '{name}': unknown quantity "
+                            f"'{declared}' (known: {known})") from err
+        if wanted is not quantity:
+            if quantity is Quantity.VOLTAGE:
+                raise ChannelError(name, f"holds volts; give sensitivity=<value> mV/<unit> "
+                                   f"to convert it to {wanted.value}", path)
+            raise UnitError(unit, f"{path}: channel '{name}': unit '{unit}' measures "
+                            f"{quantity.value}, the header says {wanted.value}")
+    try:
+        node = int(spec["node"]) if spec.get("node") else None
+    except ValueError as err:
+        raise InputFileError(path, f"channel '{name}': node '{spec['node']}' is not an "
+                             "integer") from err
+    channel = Channel(name, quantity, sensitivity=applied, node=node,
+                      direction=spec.get("direction") or None)
+    return channel, factor
+
+
+def _layout(path: Path, sensitivities: Mapping[str, str] | None) -> _Layout:
+    header = _read_header(path)
+    _merge_sidecar(header)
+    names: list[str] = []
+    time_column: int | None = None
+    time_unit: str | None = None
+    seen: dict[str, int] = {}
+    for index, raw in enumerate(header.columns):
+        name, unit = _split_column(raw)
+        if not name:
+            raise InputFileError(path, f"column {index + 1} has no name",
+                                 f"line {header.column_line}")
+        if name.lower() in _TIME_NAMES:
+            if time_column is not None:
+                raise InputFileError(path, "two time columns", f"line {header.column_line}")
+            time_column, time_unit = index, unit
+        elif name in seen:
+            raise ChannelError(name, f"duplicated column (columns {seen[name] + 1} and "
+                               f"{index + 1}, line {header.column_line})", path)
+        else:
+            seen[name] = index
+        names.append(name)
+    specs = header.specs["channel"]
+    for name in specs:
+        if name not in seen:
+            raise ChannelError(name, "declared in the header but the file has no such column "
+                               f"(columns: {', '.join(seen)})", path)
+    sensitivities = dict(sensitivities or {})
+    for name in sensitivities:
+        if name not in seen:
+            raise ChannelError(name, f"sensitivity given for a channel not in the file "
+                               f"(channels: {', '.join(seen)})", path)
+    if not seen:
+        raise InputFileError(path, "no channel columns", f"line {header.column_line}")
+    channels, factors = [], []
+    for name, index in seen.items():
+        channel, factor = _parse_channel(
+            name, _split_column(header.columns[index])[1], specs.get(name, {}),
+            sensitivities.get(name), path,
+        )
+        channels.append(channel)
+        factors.append(factor)
+    key = None if time_unit is None else time_unit.strip().lower()
+    if key not in _TIME_UNITS:
+        raise UnitError(str(time_unit), f"{path}: unknown time unit '{time_unit}' (use s or ms)")
+    entries = header.entries
+    try:
+        fs = parse_frequency(entries["fs"]) if "fs" in entries else None
+        pod_length = (
+            parse_value(entries["pod_length"], Quantity.DISPLACEMENT, default_unit="m")
+            if "pod_length" in entries else None
+        )
+    except ValueError as err:
+        raise InputFileError(path, f"bad header value: {err}") from err
+    except UnitError as err:
+        raise UnitError(err.unit, f"{path}: {err}") from err
+    if fs is not None and (not np.isfinite(fs) or fs <= 0):
+        raise InputFileError(path, f"fs must be positive, got {entries['fs']}")
+    return _Layout(
+        path=path,
+        first_line=header.first_line,
+        n_columns=len(names),
+        column_names=tuple(names),
+        channels=tuple(channels),
+        channel_columns=tuple(seen.values()),
+        factors=np.asarray(factors, dtype=np.float64),
+        time_column=time_column,
+        time_factor=_TIME_UNITS[key],
+        fs=fs,
+        pod_length=pod_length,
+        metadata=dict(header.metadata),
+    )
+
+
