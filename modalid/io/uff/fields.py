@@ -1,0 +1,173 @@
+"""UFF 58 header fields to quantities, units, channel names and tokens."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from modalid.errors import InputFileError, UnitError
+from modalid.io._common import (
+    DIRECTIONS,
+    parse_tokens,
+    parse_value,
+)
+from modalid.io.uff.codes import (
+    _ABSCISSA_TIME,
+    _FUNCTION_NAMES,
+    _SPEC_EXPONENTS,
+    _SPEC_QUANTITY,
+    _TIME,
+)
+from modalid.io.uff.load import _UnitFactors
+from modalid.units import Quantity, parse_unit
+
+
+def _label(value: object) -> str | None:
+    text = str(value or "").strip()
+    return None if not text or text.upper() == "NONE" else text
+
+
+def _tokens(content: Mapping[str, Any]) -> dict[str, str]:
+    tokens: dict[str, str] = {}
+    for key in ("id2", "id3", "id4", "id5"):
+        tokens.update(parse_tokens(str(content.get(key, ""))))
+    return tokens
+
+
+def _unit_factors(sets: Sequence[Mapping[str, Any]], path: Path) -> _UnitFactors:
+    found = {
+        (float(s["length"]), float(s["force"])) for s in sets if s["type"] == 164
+    }
+    if len(found) > 1:
+        raise InputFileError(path, f"datasets 164 disagree on the unit factors: {sorted(found)}")
+    if not found:
+        return _UnitFactors()
+    length, force = found.pop()
+    if length <= 0 or force <= 0:
+        raise InputFileError(path, f"dataset 164 has unusable factors {length}, {force}")
+    return _UnitFactors(length, force)
+
+
+def _direction(code: object) -> str | None:
+    return DIRECTIONS.get(int(code or 0))
+
+
+def _dof_name(node: object, code: object) -> str:
+    return f"{int(node or 0)}{_direction(code) or ''}"
+
+
+def _spec_quantity(spec: int, rotational: bool) -> Quantity | None:
+    pair = _SPEC_QUANTITY.get(spec)
+    return None if pair is None else pair[int(rotational)]
+
+
+def _unit_of(
+    label: str | None,
+    spec: int,
+    rotational: bool,
+    units: _UnitFactors,
+    where: str,
+) -> tuple[Quantity, float]:
+    """Quantity and factor to SI of one axis, from its units label or its specific type."""
+    expected = _spec_quantity(spec, rotational)
+    if label is not None:
+        try:
+            quantity, factor = parse_unit(label)
+        except UnitError as err:
+            raise UnitError(label, f"{where}: {err}") from err
+        allowed = (*_SPEC_QUANTITY.get(spec, ()), Quantity.VOLTAGE)  # scalar DOFs: either
+        if expected is not None and quantity not in allowed:
+            raise UnitError(
+                label,
+                f"{where}: unit '{label}' measures {quantity.value} but the specific data "
+                f"type {spec} says {expected.value}",
+                expected=expected.value,
+            )
+        return quantity, factor
+    if expected is None:
+        raise UnitError(
+            "", f"{where}: no units label and specific data type {spec} is not a motion or force"
+        )
+    length_exp, force_exp = _SPEC_EXPONENTS[spec][int(rotational)]
+    return expected, 1.0 / (units.length**length_exp * units.force**force_exp)
+
+
+def _agreeing(values: Mapping[str, float], what: str, path: Path) -> float | None:
+    """The one value all places agree on (rtol 1e-9), None when there is none."""
+    if not values:
+        return None
+    items = list(values.items())
+    first = items[0][1]
+    for where, value in items[1:]:
+        if not np.isclose(value, first, rtol=1e-9, atol=0.0):
+            raise InputFileError(
+                path, f"{what} disagrees: {first:g} in {items[0][0]}, {value:g} in {where}"
+            )
+    return first
+
+
+def _pod_length(
+    sets: Sequence[tuple[int, Mapping[str, Any]]], all_sets: Sequence[Mapping[str, Any]],
+    path: Path,
+) -> float | None:
+    found: dict[str, float] = {}
+    places = [(f"set {i}", _tokens(s)) for i, s in sets]
+    places += [
+        (f"set {i}", parse_tokens(str(s.get("description", ""))))
+        for i, s in enumerate(all_sets) if s["type"] == 151
+    ]
+    for where, tokens in places:
+        if "pod_length" in tokens:
+            try:
+                found[where] = parse_value(tokens["pod_length"], Quantity.DISPLACEMENT)
+            except (ValueError, UnitError) as err:
+                raise InputFileError(path, f"bad pod_length token: {err}", where) from err
+    return _agreeing(found, "pod_length", path)
+
+
+def _function(content: Mapping[str, Any]) -> int:
+    return int(content.get("func_type", 0))
+
+
+def _is_time(content: Mapping[str, Any]) -> bool:
+    func = _function(content)
+    return func == _TIME or (
+        func == 0 and int(content.get("abscissa_spec_data_type", 0)) == _ABSCISSA_TIME
+    )
+
+
+def _describe(index: int, content: Mapping[str, Any]) -> str:
+    func = _function(content)
+    return f"set {index}: {_FUNCTION_NAMES.get(func, 'function')} (function type {func})"
+
+
+def _even_axis(content: Mapping[str, Any], where: str, path: Path) -> tuple[float, float]:
+    """(start, increment) of an evenly spaced abscissa; uneven but uniform axes accepted."""
+    if int(content.get("abscissa_spacing", 1)) == 1:
+        return float(content["abscissa_min"]), float(content["abscissa_inc"])
+    x = np.asarray(content["x"], dtype=np.float64)
+    if x.size < 2:
+        raise InputFileError(path, "needs at least two abscissa values", where)
+    step = (x[-1] - x[0]) / (x.size - 1)
+    residual = np.max(np.abs(x - (x[0] + step * np.arange(x.size))))
+    if step <= 0 or residual > max(0.05 * step, 5e-6 * np.max(np.abs(x))):
+        raise InputFileError(path, "abscissa is not evenly spaced", where)
+    return float(x[0]), float(step)
+
+
+def _names(
+    candidates: Sequence[str | None], fallbacks: Sequence[str], indices: Sequence[int]
+) -> list[str]:
+    """Candidates when all are set and distinct, else fallbacks made unique by set index."""
+    if all(candidates) and len(set(candidates)) == len(candidates):
+        return [str(c) for c in candidates]
+    names = list(fallbacks)
+    return [
+        name if names.count(name) == 1 else f"{name}_set{index}"
+        for name, index in zip(names, indices, strict=True)
+    ]
+
+

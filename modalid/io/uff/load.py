@@ -1,0 +1,125 @@
+"""Reading UFF files through pyuff, behind a guard that names the file and dataset."""
+
+from __future__ import annotations
+
+import logging
+import re
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pyuff
+
+from modalid.errors import InputFileError
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class _UnitFactors:
+    """Dataset 164 factors: a file value divided by these is SI."""
+
+    length: float = 1.0
+    force: float = 1.0
+
+
+@dataclass(frozen=True)
+class _UffContent:
+    sets: tuple[dict[str, Any], ...]
+    normalised: bool
+
+
+def _innermost(err: BaseException) -> str:
+    """The message of the deepest cause / context of ``err`` (pyuff chains bare Exceptions)."""
+    messages = []
+    current: BaseException | None = err
+    while current is not None and len(messages) < 10:
+        messages.append(str(current))
+        current = current.__cause__ or current.__context__
+    return "; ".join(dict.fromkeys(m for m in reversed(messages) if m))
+
+
+def _read_with_pyuff(file: Path, report: Path) -> tuple[dict[str, Any], ...]:
+    """All sets of ``file`` (58, 151, 164 read; others as ``{"type": n}``).
+
+    Errors name ``report`` (the input, when ``file`` is a normalised copy of it).
+    """
+    raw = file.read_bytes()
+    if not raw.strip():
+        raise InputFileError(report, "empty file")
+    try:
+        uff = pyuff.UFF(str(file))
+        n_sets = int(uff.get_n_sets())
+        types = [int(t) for t in uff.get_set_types()] if n_sets else []
+    except Exception as err:  # pyuff raises bare Exception
+        raise InputFileError(report, f"pyuff cannot index the file: {_innermost(err)}") from err
+    if n_sets == 0:
+        raise InputFileError(report, "no UFF datasets found (no '    -1' delimited blocks)")
+    if not raw.rstrip().endswith(b"-1"):
+        raise InputFileError(
+            report, "truncated: the file does not end with a closing '-1' delimiter",
+            location=f"after set {n_sets - 1}",
+        )
+    # pyuff pairs '-1' delimiters and silently drops an unpaired last one, with what follows
+    blocks = getattr(uff, "_block_ind", None)
+    if blocks is not None and len(blocks) and raw[int(blocks[-1][1]) + 7:].strip():
+        raise InputFileError(
+            report, "an unpaired '-1' delimiter: data after the last complete set would be "
+            "lost (truncated or garbled file)", location=f"after set {n_sets - 1}",
+        )
+    sets: list[dict[str, Any]] = []
+    for index, set_type in enumerate(types):
+        if set_type == 0:
+            raise InputFileError(report, "unreadable dataset number line", f"set {index}")
+        if set_type not in (58, 151, 164):
+            sets.append({"type": set_type})
+            continue
+        try:
+            content = uff.read_sets(index)
+        except Exception as err:  # pyuff raises bare Exception
+            raise InputFileError(
+                report, f"cannot read dataset {set_type}: {_innermost(err)}", f"set {index}"
+            ) from err
+        if set_type == 58:
+            n_values = len(content["data"])
+            if n_values != int(content["num_pts"]):
+                raise InputFileError(
+                    report,
+                    f"holds {n_values} values but its header announces {content['num_pts']} "
+                    "(truncated or garbled)",
+                    f"set {index}",
+                )
+        sets.append(content)
+    return tuple(sets)
+
+
+def _normalised_bytes(raw: bytes) -> bytes:
+    """A copy of a UFF file with the vendor deviations pyuff trips over straightened out."""
+    text = raw
+    if not re.search(rb"(?m)^ *58b", text):
+        text = text.replace(b"\r\n", b"\n")
+    text = re.sub(rb"    -1(?=    -1\r?\n)", b"    -1\n", text)
+    return re.sub(rb"(?m)^[ \t]*-1[ \t]*(\r?)$", rb"    -1\1", text)
+
+
+def _load(path: Path) -> _UffContent:
+    """Sets of ``path``; on failure, retried once on a normalised temporary copy."""
+    try:
+        return _UffContent(_read_with_pyuff(path, path), normalised=False)
+    except InputFileError as first:
+        raw = path.read_bytes()
+        fixed = _normalised_bytes(raw)
+        if fixed == raw:
+            raise
+        with tempfile.TemporaryDirectory() as folder:
+            copy = Path(folder) / path.name
+            copy.write_bytes(fixed)
+            try:
+                sets = _read_with_pyuff(copy, path)
+            except InputFileError:
+                raise first from None
+        logger.info("%s: read from a normalised copy (%s)", path, first)
+        return _UffContent(sets, normalised=True)
+
+

@@ -1,0 +1,216 @@
+"""UFF 58 time series to a :class:`~modalid.records.Record` (see :mod:`modalid.io.uff`)."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from modalid.errors import ChannelError, InputFileError, UnitError
+from modalid.io._common import (
+    parse_frequency,
+    rate_matches_interval,
+    require_file,
+    resolve_voltage,
+    snap_rate,
+)
+from modalid.io.uff.codes import _FRF
+from modalid.io.uff.fields import (
+    _agreeing,
+    _describe,
+    _direction,
+    _dof_name,
+    _even_axis,
+    _function,
+    _is_time,
+    _label,
+    _names,
+    _pod_length,
+    _tokens,
+    _unit_factors,
+    _unit_of,
+)
+from modalid.io.uff.load import _load, _UnitFactors
+from modalid.records import Channel, Record, Source
+
+logger = logging.getLogger(__name__)
+
+
+def read_uff_record(
+    path: str | Path,
+    *,
+    channels: Sequence[str] | None = None,
+    sensitivities: Mapping[str, str] | None = None,
+) -> Record:
+    """Time record from the dataset 58 time responses of a UFF file (ASCII or binary 58b).
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.uff`` / ``.unv`` file.
+    channels : sequence of str, optional
+        Names of the channels to keep, in this order (default: all, in file order).
+    sensitivities : mapping of str to str, optional
+        Sensor sensitivity per channel name for channels stored in volts, as
+        ``"<value> <V|mV>/<unit>"`` (``"100 mV/g"``, ``"2.25 mV/N"``); applied at ingest.
+
+    Returns
+    -------
+    Record
+        Samples (n_channels, n_samples) in SI units, the sampling rate [Hz], the pod length
+        [m] where a ``pod_length`` token gives it, and the source (path, sha256, set indices).
+
+    Raises
+    ------
+    InputFileError
+        Missing, empty, truncated or garbled file; no dataset 58; no time response in it;
+        time sets of different sampling interval, start or length.
+    ChannelError
+        NaN / inf samples; a requested or sensitivity channel that does not exist.
+    UnitError
+        Unknown or contradictory units.
+    """
+    path = require_file(path)
+    content = _load(path)
+    sets = content.sets
+    units = _unit_factors(sets, path)
+    sets58 = [(i, s) for i, s in enumerate(sets) if s["type"] == 58]
+    if not sets58:
+        found = ", ".join(str(s["type"]) for s in sets)
+        raise InputFileError(path, f"holds no dataset 58 (datasets found: {found})")
+    series = [(i, s) for i, s in sets58 if _is_time(s)]
+    skipped = [_describe(i, s) for i, s in sets58 if not _is_time(s)]
+    if not series:
+        raise InputFileError(
+            path,
+            f"holds no time response (function type 1); {skipped[0]}"
+            + ("; read FRFs with read_uff_frf" if _function(sets58[0][1]) == _FRF else ""),
+            location=f"set {sets58[0][0]}",
+        )
+    for line in skipped:
+        logger.info("%s: skipped %s", path, line)
+
+    indices = [i for i, _ in series]
+    names = _names(
+        [_label(s.get("id1")) for _, s in series],
+        [_dof_name(s.get("rsp_node"), s.get("rsp_dir")) for _, s in series],
+        indices,
+    )
+    fs = _record_rate(series, path)
+    wanted = list(names) if channels is None else list(channels)
+    for name in wanted:
+        if name not in names:
+            raise ChannelError(name, f"no such channel (channels: {', '.join(names)})", path)
+    sensitivities = dict(sensitivities or {})
+    for name in sensitivities:
+        if name not in names:
+            raise ChannelError(name, f"sensitivity given for a channel not in the file "
+                               f"(channels: {', '.join(names)})", path)
+
+    rows: list[NDArray[np.float64]] = []
+    described: list[Channel] = []
+    for name in wanted:
+        index, set_content = series[names.index(name)]
+        channel, row = _time_channel(name, index, set_content, units, sensitivities, path)
+        described.append(channel)
+        rows.append(row)
+    metadata: dict[str, Any] = {}
+    if skipped:
+        metadata["skipped_sets"] = tuple(skipped)
+    if content.normalised:
+        metadata["normalised_copy"] = True
+    return Record(
+        samples=np.vstack(rows),
+        fs=fs,
+        channels=tuple(described),
+        pod_length=_pod_length(series, sets, path),
+        source=Source.from_file(path, datasets=tuple(indices)),
+        metadata=metadata,
+    )
+
+
+def _record_rate(series: Sequence[tuple[int, Mapping[str, Any]]], path: Path) -> float:
+    """Common sampling rate of the time sets [Hz]; InputFileError when they differ."""
+    first_index, first = series[0]
+    start, dt = _even_axis(first, f"set {first_index}", path)
+    length = len(first["data"])
+    tokens: dict[str, float] = {}
+    for index, content in series:
+        where = f"set {index}"
+        other_start, other_dt = _even_axis(content, where, path)
+        if not np.isclose(other_dt, dt, rtol=1e-9, atol=0.0) or len(content["data"]) != length:
+            raise InputFileError(
+                path,
+                f"has dt={other_dt:g} s and {len(content['data'])} samples but set "
+                f"{first_index} has dt={dt:g} s and {length}; one record needs one rate "
+                "and one length",
+                where,
+            )
+        if abs(other_start - start) > 0.01 * dt:
+            raise InputFileError(
+                path, f"starts at {other_start:g} s, set {first_index} at {start:g} s", where
+            )
+        token = _tokens(content).get("fs")
+        if token is not None:
+            try:
+                tokens[where] = parse_frequency(token)
+            except (ValueError, UnitError) as err:
+                raise InputFileError(path, f"bad fs token: {err}", where) from err
+    if dt <= 0:
+        raise InputFileError(path, f"sampling interval {dt:g} s is not positive",
+                             f"set {first_index}")
+    fs = _agreeing(tokens, "fs", path)
+    if fs is None:
+        return snap_rate(dt)
+    if not rate_matches_interval(fs, dt):
+        raise InputFileError(
+            path, f"fs token {fs:g} Hz contradicts the abscissa increment {dt:g} s",
+            f"set {first_index}",
+        )
+    return fs
+
+
+def _time_channel(
+    name: str,
+    index: int,
+    content: Mapping[str, Any],
+    units: _UnitFactors,
+    sensitivities: Mapping[str, str],
+    path: Path,
+) -> tuple[Channel, NDArray[np.float64]]:
+    where = f"{path} (set {index})"
+    data = np.asarray(content["data"], dtype=np.float64)
+    if np.iscomplexobj(content["data"]):
+        raise InputFileError(path, "a time response must be real", f"set {index}")
+    bad = ~np.isfinite(data)
+    if bad.any():
+        raise ChannelError(
+            name,
+            f"set {index}: {int(bad.sum())} NaN / inf samples, first at sample "
+            f"{int(np.argmax(bad))}",
+            path,
+        )
+    code = int(content.get("rsp_dir", 0) or 0)
+    quantity, factor = _unit_of(
+        _label(content.get("ordinate_axis_units_lab")),
+        int(content.get("ordinate_spec_data_type", 0) or 0),
+        abs(code) >= 4,
+        units,
+        where,
+    )
+    sensitivity = sensitivities.get(name, _tokens(content).get("sensitivity"))
+    quantity, factor, applied = resolve_voltage(name, quantity, factor, sensitivity, path)
+    channel = Channel(
+        name=name,
+        quantity=quantity,
+        sensitivity=applied,
+        node=int(content.get("rsp_node", 0) or 0) or None,
+        direction=_direction(code),
+    )
+    return channel, data * factor
+
+
