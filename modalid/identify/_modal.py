@@ -255,7 +255,10 @@ def fit_modal(
     Levenberg-Marquardt on the projected residual with the Kaufman Jacobian. It stops when
     the step is small against the poles' own uncertainty: ``step^T J^T J step < 1e-4 s^2``
     (``s^2`` the residual variance), i.e. below a hundredth of a standard deviation, or at
-    round-off (relative step below 1e-11, exact data).
+    round-off (relative step below 1e-11, exact data). The test is made on the step just
+    accepted and, before any trial, on the Gauss-Newton step from the current poles: when
+    that one is already negligible the poles stay, and their derivatives are reused for the
+    covariances (one linear solve and one Jacobian fewer).
 
     Parameters
     ----------
@@ -314,12 +317,18 @@ def fit_modal(
     damping = 1e-4
     converged = False
     iterations = 0
+    here: tuple[_Derivatives, NDArray[np.float64]] | None = None  # at x, once converged
     while iterations < max_iterations and not converged:
         iterations += 1
         der = _derivatives(omega, x[0::2], x[1::2], order, sol)
-        normal, gradient = _normal_equations(der, sol)
-        normal = normal * np.outer(scale, scale)  # in units of the start values
+        normal_si, gradient = _normal_equations(der, sol)
+        normal = normal_si * np.outer(scale, scale)  # in units of the start values
         gradient = gradient * scale
+        if small(np.linalg.lstsq(normal, -gradient, rcond=None)[0], cost):
+            # already at the minimum: the Gauss-Newton step is below 1 % of a standard
+            # deviation, so x stays and its derivatives serve the covariances
+            converged, here = True, (der, normal_si)
+            break
         accepted = False
         while damping <= 1e12:
             lhs = normal + damping * np.diag(np.diag(normal))
@@ -355,7 +364,7 @@ def fit_modal(
             band=band,
         )
     omega_n, zeta = x[0::2], x[1::2]
-    cov_nl, cov_pairs = _covariances(omega, omega_n, zeta, order, sol, residuals)
+    cov_nl, cov_pairs = _covariances(omega, omega_n, zeta, order, sol, residuals, here)
     return ModalLSQ(
         omega_n=omega_n, zeta=zeta, theta=sol.theta, residual=sol.residual,
         cov_nonlinear=cov_nl, cov_pairs=cov_pairs, n_iterations=iterations,
@@ -369,8 +378,11 @@ def _covariances(
     order: int,
     sol: LinearSolution,
     residuals: bool,
+    known: tuple[_Derivatives, NDArray[np.float64]] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Covariances of the poles and, per pair and mode, of the full parameter set.
+
+    ``known``: the derivatives and ``J^T J`` at these poles when already computed.
 
     Poles: the sandwich ``(J^T J)^-1 J^T diag(r^2) J (J^T J)^-1`` times ``n / (n - p)`` over
     every line and pair, with ``J`` the projected (Kaufman) Jacobian. Linear parameters of
@@ -384,8 +396,11 @@ def _covariances(
     n_modes = omega_n.size
     n_cols = sol.theta.shape[0]
     n_params = 2 * n_modes
-    der = _derivatives(omega, omega_n, zeta, order, sol)
-    normal, _ = _normal_equations(der, sol)
+    if known is None:
+        der = _derivatives(omega, omega_n, zeta, order, sol)
+        normal, _ = _normal_equations(der, sol)
+    else:
+        der, normal = known
     r2 = sol.residual**2  # (2f, pairs)
     n_obs = r2.size
     dof_factor = n_obs / max(n_obs - n_params - n_cols * n_pairs, 1)
