@@ -182,35 +182,46 @@ def _powers(u: NDArray[np.complex128], count: int) -> NDArray[np.complex128]:
     return powers
 
 
-def _log_derivative(
-    z: NDArray[np.complex128], coefficients: NDArray[np.float64]
-) -> NDArray[np.complex128]:
-    """``d/dz log det D(z)``; outside the unit circle through the reversed polynomial.
+class _LogDerivative:
+    """``z -> d/dz log det D(z)`` for one order; outside the unit circle through the
+    reversed polynomial.
 
     With ``u = 1/z`` and ``D~(u) = u^n D(1/u)`` (coefficients reversed),
     ``d/dz log det D = n m / z - u^2 tr(D~^-1 D~')``, which keeps every power ``|u|^k <= 1``.
+    The coefficients of ``D``, ``D'``, ``D~`` and ``D~'`` are stacked once, so that each
+    evaluation is one matrix product with the powers of ``u``.
     """
-    n_plus, m, _ = coefficients.shape
-    n = n_plus - 1
-    outside = np.abs(z) > 1.0
-    u = np.where(outside, 1.0 / z, z)
-    powers = _powers(u, n_plus)
-    flat = coefficients.reshape(n_plus, -1)
-    derivative = np.arange(1, n_plus)[:, None] * flat[1:]
-    reverse = flat[::-1]
-    d_reverse = np.arange(1, n_plus)[:, None] * reverse[1:]
-    value = np.where(outside[:, None], powers @ reverse, powers @ flat).reshape(-1, m, m)
-    slope = np.where(outside[:, None], powers[:, :-1] @ d_reverse,
-                     powers[:, :-1] @ derivative).reshape(-1, m, m)
-    if m == 1:
-        trace = slope[:, 0, 0] / value[:, 0, 0]
-    elif m == 2:
-        adj = (value[:, 1, 1] * slope[:, 0, 0] - value[:, 0, 1] * slope[:, 1, 0]
-               - value[:, 1, 0] * slope[:, 0, 1] + value[:, 0, 0] * slope[:, 1, 1])
-        trace = adj / (value[:, 0, 0] * value[:, 1, 1] - value[:, 0, 1] * value[:, 1, 0])
-    else:
-        trace = np.trace(np.linalg.solve(value, slope), axis1=1, axis2=2)
-    return np.where(outside, n * m * u - u * u * trace, trace)
+
+    def __init__(self, coefficients: NDArray[np.float64]) -> None:
+        n_plus, m, _ = coefficients.shape
+        flat = coefficients.reshape(n_plus, -1)
+        reverse = flat[::-1]
+        rank = np.arange(1, n_plus)[:, None]
+        stack = np.zeros((n_plus, 4, m * m))
+        stack[:, 0] = flat
+        stack[:-1, 1] = rank * flat[1:]  # D': the last power does not enter
+        stack[:, 2] = reverse
+        stack[:-1, 3] = rank * reverse[1:]
+        self.stack = stack.reshape(n_plus, -1)
+        self.n, self.m = n_plus - 1, m
+
+    def __call__(self, z: NDArray[np.complex128]) -> NDArray[np.complex128]:
+        n, m = self.n, self.m
+        outside = np.abs(z) > 1.0
+        u = np.where(outside, 1.0 / z, z)
+        terms = (_powers(u, n + 1) @ self.stack).reshape(-1, 2, 2, m, m)  # (D, D'), (D~, D~')
+        value, slope = np.where(outside[:, None, None, None], terms[:, 1], terms[:, 0]).transpose(
+            1, 0, 2, 3
+        )
+        if m == 1:
+            trace = slope[:, 0, 0] / value[:, 0, 0]
+        elif m == 2:
+            adj = (value[:, 1, 1] * slope[:, 0, 0] - value[:, 0, 1] * slope[:, 1, 0]
+                   - value[:, 1, 0] * slope[:, 0, 1] + value[:, 0, 0] * slope[:, 1, 1])
+            trace = adj / (value[:, 0, 0] * value[:, 1, 1] - value[:, 0, 1] * value[:, 1, 0])
+        else:
+            trace = np.trace(np.linalg.solve(value, slope), axis1=1, axis2=2)
+        return np.where(outside, n * m * u - u * u * trace, trace)
 
 
 _ABERTH_MIN_ROOTS = 56  # below, LAPACK's companion eigenvalues are faster (measured)
@@ -242,13 +253,14 @@ def _roots(
     )
     z = start if previous is None else np.concatenate([previous, start])
     active = np.ones(count, dtype=bool)
+    log_derivative = _LogDerivative(coefficients)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for _ in range(max_iterations):
             index = np.nonzero(active)[0]
             if index.size == 0:
                 return np.asarray(z, dtype=complex)
             current = z[index]
-            newton = 1.0 / _log_derivative(current, coefficients)
+            newton = 1.0 / log_derivative(current)
             inverse = np.subtract.outer(current, z)
             inverse[np.arange(index.size), index] = np.inf
             np.reciprocal(inverse, out=inverse)
