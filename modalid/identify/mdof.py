@@ -558,14 +558,12 @@ def _linear_covariances(sol: _modal.LinearSolution, n_modes: int,
     n_cols = sol.theta.shape[0]
     variance = np.sum(sol.residual**2, axis=0) / max(n_rows - n_cols, 1)
     unscaled = sol.r_inv @ sol.r_inv.T
+    tail = list(range(n_cols - 4, n_cols)) if residuals else []
+    blocks = np.stack([unscaled[np.ix_(index, index)] for index in
+                       ([2 * r, 2 * r + 1, *tail] for r in range(n_modes))])  # (r, k, k)
+    size = blocks.shape[1]
     out = np.zeros((n_pairs, n_modes, 8, 8))
-    for p in range(n_pairs):
-        cov = variance[p] * unscaled
-        for r in range(n_modes):
-            index = [2 * r, 2 * r + 1]
-            if residuals:
-                index += list(range(n_cols - 4, n_cols))
-            out[p, r, 2 : 2 + len(index), 2 : 2 + len(index)] = cov[np.ix_(index, index)]
+    out[:, :, 2 : 2 + size, 2 : 2 + size] = variance[:, None, None, None] * blocks[None]
     return out
 
 
