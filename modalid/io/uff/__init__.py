@@ -1,6 +1,6 @@
 """UFF (universal file) dataset 58 records and FRFs, through pyuff behind our own adapter.
 
-pyuff 2.5.8 parses the file; this module turns its set dictionaries into
+pyuff 2.5.8 parses the file; this package turns its set dictionaries into
 :class:`~modalid.records.Record` / :class:`~modalid.frf.FRF` objects in SI units, names file
 and set in every error, and writes our objects back so that pyuff and sdypy-EMA read them.
 Set indices in messages and in ``Source.datasets`` are 0-based, as ``pyuff.UFF.read_sets``.
