@@ -195,7 +195,14 @@ def _frf(
     n_in = gff.shape[0]
     excited = _excited_lines(gff)
     if reuse_spectra and estimator == "H1" and n_in == 1:
-        h1, coherence = _h1_coherence_in_place(gff, gfx, gxx, excited)
+        # spectra nobody else holds: the results overwrite gxx, then gfx (no fresh pages,
+        # which cost about as much as the arithmetic here); coherence first, it reads gfx
+        for array in (gfx, gxx):
+            array.setflags(write=True)
+        coherence = _coherence(gff, gfx, gxx, None, excited, out=gxx)
+        h1 = _h1(gff, gfx, excited, out=gfx.reshape(gfx.shape[1], 1, gfx.shape[2]))
+        for array in (gfx, gxx):
+            array.setflags(write=False)
     else:
         h1 = _h1(gff, gfx, excited)
         coherence = _coherence(gff, gfx, gxx, h1, excited)
@@ -242,14 +249,20 @@ def _excited_lines(gff: NDArray[np.complex128]) -> NDArray[np.bool_]:
 
 
 def _h1(
-    gff: NDArray[np.complex128], gfx: NDArray[np.complex128], excited: NDArray[np.bool_]
+    gff: NDArray[np.complex128],
+    gfx: NDArray[np.complex128],
+    excited: NDArray[np.bool_],
+    *,
+    out: NDArray[np.complex128] | None = None,
 ) -> NDArray[np.complex128]:
-    """H1 (n_out, n_in, n_freq): ``gff H^T = gfx`` per line (``H = gfx / gff`` for one input)."""
+    """H1 (n_out, n_in, n_freq): ``gff H^T = gfx`` per line (``H = gfx / gff`` for one input).
+
+    ``out``: where to write a one-input H1 (it may be ``gfx`` itself, reshaped).
+    """
     n_in, n_out, n_freq = gfx.shape
     if n_in == 1:  # an unexcited line divides by inf: H = 0 there
-        power = np.where(excited, gff[0, 0].real, np.inf)
-        values = np.empty((n_out, 1, n_freq), dtype=np.complex128)
-        np.divide(gfx[0], power, out=values[:, 0])
+        values = np.empty((n_out, 1, n_freq), dtype=np.complex128) if out is None else out
+        np.divide(gfx[0], _input_power(gff, excited), out=values[:, 0])
         return values
     values = np.zeros((n_out, n_in, n_freq), dtype=np.complex128)
     lines = np.flatnonzero(excited)
@@ -263,53 +276,36 @@ def _h1(
     return values
 
 
-def _h1_coherence_in_place(
-    gff: NDArray[np.complex128],
-    gfx: NDArray[np.complex128],
-    gxx: NDArray[np.float64],
-    excited: NDArray[np.bool_],
-) -> tuple[NDArray[np.complex128], NDArray[np.float64]]:
-    """One-input H1 (n_out, 1, n_freq) and coherence written over ``gfx`` and ``gxx``.
-
-    The same values as :func:`_h1` and :func:`_coherence`, without allocating the two
-    results (fresh pages cost about as much as the arithmetic here); ``gfx`` and ``gxx``
-    must own their data and be held by no one else. Both come back read-only.
-    """
-    power = np.where(excited, gff[0, 0].real, np.inf)  # unexcited lines: H = 0, coherence 0
-    for array in (gfx, gxx):
-        array.setflags(write=True)
-    g = gfx[0]
-    explained = g.real * g.real
-    explained += g.imag * g.imag
-    explained /= power  # |gfx|^2 / gff
-    # gxx = 0 only where every segment's output is 0, so that gfx and explained are 0 too
-    np.divide(explained, gxx, out=gxx, where=gxx > 0)
-    np.clip(gxx, 0.0, 1.0, out=gxx)
-    np.divide(g, power, out=g)
-    for array in (gfx, gxx):
-        array.setflags(write=False)
-    return gfx.reshape(gfx.shape[1], 1, gfx.shape[2]), gxx
+def _input_power(gff: NDArray[np.complex128], excited: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """One input's auto-spectrum, inf on unexcited lines (so that H and coherence are 0)."""
+    return np.where(excited, gff[0, 0].real, np.inf)
 
 
 def _coherence(
     gff: NDArray[np.complex128],
     gfx: NDArray[np.complex128],
     gxx: NDArray[np.float64],
-    h1: NDArray[np.complex128],
+    h1: NDArray[np.complex128] | None,
     excited: NDArray[np.bool_],
+    *,
+    out: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float64]:
     """Ordinary / multiple coherence in [0, 1], 0 where the input or output has no power.
 
     ``g^H gff^-1 g / gxx = Re(sum_i conj(gfx_io) H1_oi) / gxx_o`` with ``g = gfx[:, o]``;
-    ``|gfx|^2 / (gff gxx)`` for one input.
+    ``|gfx|^2 / (gff gxx)`` for one input, which needs no ``h1``. ``out`` may be ``gxx``.
     """
-    if gff.shape[0] == 1:  # |gfx|^2 / (gff gxx) = Re(conj(gfx) H1) / gxx
-        explained = np.multiply(gfx[0].real, h1[:, 0].real)
-        explained += gfx[0].imag * h1[:, 0].imag
+    if gff.shape[0] == 1:
+        g = gfx[0]
+        explained = g.real * g.real
+        explained += g.imag * g.imag
+        explained /= _input_power(gff, excited)
     else:
         explained = np.real(np.einsum("iof,oif->of", np.conj(gfx), h1))
-    coherence = np.divide(explained, gxx, out=explained, where=gxx > 0)
-    coherence[gxx <= 0] = 0.0
+    positive = gxx > 0
+    coherence = np.divide(explained, gxx, out=explained if out is None else out,
+                          where=positive)
+    coherence[~positive] = 0.0
     return np.clip(coherence, 0.0, 1.0, out=coherence)
 
 
