@@ -345,9 +345,8 @@ def fit_modal(
                     break
             damping *= 10.0
         if not accepted:
-            # no step lowers the cost: at a minimum if the Gauss-Newton step is negligible
-            step = np.linalg.lstsq(normal, -gradient, rcond=None)[0]
-            converged = small(step, cost)
+            # no step lowers the cost, yet the Gauss-Newton step was not negligible (tested
+            # above, at the same poles): not converged
             break
         converged = small(step, trial_cost)
         x, sol, cost = trial, trial_sol, trial_cost
