@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Literal
@@ -22,11 +23,14 @@ from modalid.io._common import (
     split_number_unit,
 )
 from modalid.io.atomic import atomic_write
-from modalid.io.csv.layout import _PAIR, _PHASE_UNITS, _Header, _read_header, _split_column
+from modalid.io.csv.layout import _Header, _read_header, _split_column
 from modalid.io.csv.parse import _check_missing, _read_block, _trim_blank_tail
 from modalid.io.csv.records import _check_writable_name
 from modalid.records import Channel, Source
 from modalid.units import Quantity, parse_unit
+
+_PAIR = re.compile(r"^(.+)/(.+?) (re|im|mag|phase)$")
+_PHASE_UNITS = {"deg": np.pi / 180.0, "rad": 1.0}
 
 
 def _frf_unit(text: str | None, column: str, path: Path) -> tuple[Quantity, Quantity, float]:

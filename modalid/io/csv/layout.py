@@ -26,17 +26,11 @@ from modalid.units import Quantity, parse_unit
 _SPECIAL = re.compile(r"^(channel|output|input)\s+(.+?)\s*:\s*(.*)$", re.IGNORECASE)
 _ENTRY = re.compile(r"^([A-Za-z_][\w .-]*?)\s*:\s*(.*)$")
 _COLUMN = re.compile(r"^\s*(.*?)\s*(?:\[([^\]]*)\])?\s*$")
-_PAIR = re.compile(r"^(.+)/(.+?) (re|im|mag|phase)$")
 _TIME_NAMES = ("time", "t")
 _TIME_UNITS = {None: 1.0, "": 1.0, "s": 1.0, "ms": 1e-3}
-_PHASE_UNITS = {"deg": np.pi / 180.0, "rad": 1.0}
 _CHANNEL_KEYS = {"quantity", "unit", "sensitivity", "node", "direction"}
 _SIDECAR_KEYS = {"fs", "pod_length", "channels", "metadata"}
 _RESERVED = {"fs", "pod_length", "quantity", "estimator", "n_averages", "window_decay_rate"}
-_NAN_TEXT = {"nan", "-nan", "+nan", "na", "n/a", "null"}
-TIME_TOLERANCE = 0.05  # allowed deviation of a time stamp from the grid [sampling intervals]
-RATE_SNAP = 1e-5  # relative distance of a rate from an integer within which it is rounded
-_CHUNK_ROWS = 1 << 16
 
 
 @dataclass

@@ -12,7 +12,11 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from modalid.errors import ChannelError, InputFileError
-from modalid.io.csv.layout import _NAN_TEXT, RATE_SNAP, TIME_TOLERANCE, _Layout
+from modalid.io.csv.layout import _Layout
+
+_NAN_TEXT = {"nan", "-nan", "+nan", "na", "n/a", "null"}
+TIME_TOLERANCE = 0.05  # allowed deviation of a time stamp from the grid [sampling intervals]
+RATE_SNAP = 1e-5  # relative distance of a rate from an integer within which it is rounded
 
 
 def _read_kwargs(n_columns: int, skip: int) -> dict[str, Any]:

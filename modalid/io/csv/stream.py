@@ -16,7 +16,7 @@ from modalid.io._common import (
     check_finite,
     require_file,
 )
-from modalid.io.csv.layout import _CHUNK_ROWS, _layout
+from modalid.io.csv.layout import _layout
 from modalid.io.csv.parse import (
     _check_missing,
     _check_time,
@@ -28,6 +28,8 @@ from modalid.io.csv.parse import (
     _read_kwargs,
 )
 from modalid.records import Channel, Record, Source
+
+_CHUNK_ROWS = 1 << 16
 
 
 def _scan(path: Path, chunk: int = 1 << 20) -> tuple[int, str, str]:
