@@ -23,8 +23,8 @@ Every file is written atomically (temporary file, then rename); the HTML is writ
 :func:`write_platform_data` writes the data files alone (same bytes).
 """
 
-from hexvib.report.tables import REPORT_NAME, TABLES, UFF_NAME, platform_tables
-from hexvib.report.write import write_platform_data, write_platform_report
+from hexvib.report.tables import TABLES, UFF_NAME, platform_tables
+from hexvib.report.write import REPORT_NAME, write_platform_data, write_platform_report
 
 __all__ = ["REPORT_NAME", "TABLES", "UFF_NAME", "platform_tables", "write_platform_data",
            "write_platform_report"]

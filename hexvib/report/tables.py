@@ -17,7 +17,6 @@ from hexvib.modal import STATUS_CODES, ModeLabel
 from hexvib.model import DOFS
 from hexvib.study import PlatformStudy
 
-REPORT_NAME = "platform_report.html"
 UFF_NAME = "harmonic_frf.uff"
 TABLES = ("pods", "natural_frequencies", "modes", "frequency_map_height",
           "frequency_map_payload", "frequency_map_xy", "harmonic_peaks", "harmonic_response",

@@ -25,7 +25,6 @@ from hexvib.report.tables import (
     _LABELS,
     _MICRO,
     _MM,
-    REPORT_NAME,
     TABLES,
     UFF_NAME,
     _Table,
@@ -49,6 +48,7 @@ from modalid.io.atomic import atomic_write_text
 from modalid.io.uff import write_uff_frf
 from modalid.report.html import HtmlReport
 
+REPORT_NAME = "platform_report.html"
 _DPI = 100.0  # resolution of the embedded figures [dots per inch]
 _FILE_TEXT = {
     "pods": "pod table used", "natural_frequencies": "f_n and zeta by mode label per "
