@@ -360,3 +360,33 @@ def test_basis_derivatives_match_central_differences(order: int) -> None:
             numeric = (hi - lo) / (2 * h)
             scale = np.max(np.abs(numeric))
             np.testing.assert_allclose(analytic[:, r, p, :], numeric, rtol=0, atol=1e-7 * scale)
+
+
+@pytest.mark.parametrize("gap", [50.0, 1e-6])
+def test_linear_solution_is_an_orthogonal_factorisation(gap: float) -> None:
+    """solve_linear on modal columns with a known answer: y = A theta exactly. Two modes
+    50 Hz apart (well conditioned: CholeskyQR2) recover theta to 1e-10; two modes 1e-6 Hz
+    apart (condition ~1e10: Householder fallback) still fit y to round-off. In both, Q is
+    orthonormal and A R^-1 = Q to round-off (the backward error of A, column by column, carried
+    through R^-1)."""
+    from modalid.identify import _modal
+
+    omega = 2 * np.pi * np.linspace(100.0, 3000.0, 2901)
+    omega_n = 2 * np.pi * np.array([600.0, 1500.0, 1500.0 + gap])
+    columns = _modal.basis(omega, omega_n, np.array([0.02, 0.01, 0.01]), 2, residuals=True)
+    a = _modal.stack_real(columns)
+    # every column contributes alike to y (their norms span eight orders of magnitude)
+    theta = np.random.default_rng(3).standard_normal((a.shape[1], 4))
+    theta /= np.linalg.norm(a, axis=0)[:, None]
+    y = a @ theta
+    well_conditioned = gap > 1.0
+    assert (_modal._cholesky_qr2(_modal._stack_real_fortran(columns)) is not None) == (
+        well_conditioned
+    )
+    sol = _modal.solve_linear(columns, y)
+    np.testing.assert_allclose(sol.q.T @ sol.q, np.eye(a.shape[1]), rtol=0, atol=1e-13)
+    round_off = np.linalg.norm(a, axis=0) @ np.abs(sol.r_inv) * np.finfo(float).eps
+    assert np.all(np.abs(a @ sol.r_inv - sol.q) <= 100 * round_off[None, :])
+    assert np.max(np.abs(sol.residual)) < 1e-12 * np.max(np.abs(y))
+    if well_conditioned:
+        np.testing.assert_allclose(sol.theta, theta, rtol=1e-10, atol=0)
