@@ -99,22 +99,42 @@ def basis(
     """Columns of the model, shape (n_freq, 2 n_modes [+ 2]).
 
     Per mode the columns multiply ``Re A`` and ``Im A``; then ``Re u, Im u, Re l, Im l``.
+    With ``A = a + j b``, ``R = (b - j a) / (2 omega_d)`` and the pole pair over the common
+    denominator ``d = omega_n^2 - omega^2 + 2 j zeta omega_n omega``, the mode's term is
+    ``a / d + b (j omega + zeta omega_n) / (omega_d d)``: one complex reciprocal per mode
+    and line.
     """
-    lam = pole(omega_n, zeta)
+    inverse = _inverse_denominator(omega, omega_n, zeta)
     omega_d = omega_n * np.sqrt(1.0 - zeta**2)
-    jw = 1j * omega[:, None]
-    first = 1.0 / (jw - lam)
-    second = 1.0 / (jw - lam.conj())
-    half = 0.5 / omega_d
-    # A = a + j b:  R = (b - j a) / (2 omega_d)
-    col_a = half * (-1j * first + 1j * second)
-    col_b = half * (first + second)
-    columns = [np.stack([col_a, col_b], axis=-1).reshape(omega.size, -1)]
+    n_modes = omega_n.size
+    out = np.empty((omega.size, 2 * n_modes + (N_RESIDUAL_COLUMNS if residuals else 0)),
+                   dtype=complex)
+    modes = out[:, : 2 * n_modes].reshape(omega.size, n_modes, 2)
+    modes[:, :, 0] = inverse
+    np.multiply(inverse, 1j * (omega[:, None] / omega_d) + zeta * omega_n / omega_d,
+                out=modes[:, :, 1])
     if residuals:
         lower = -1.0 / omega**2
-        columns.append(np.stack([np.ones_like(omega), 1j * np.ones_like(omega), lower,
-                                 1j * lower], axis=-1))
-    return np.concatenate(columns, axis=1) * form_factor(omega, order)[:, None]
+        out[:, 2 * n_modes :] = 0.0
+        out[:, 2 * n_modes].real = 1.0
+        out[:, 2 * n_modes + 1].imag = 1.0
+        out[:, 2 * n_modes + 2].real = lower
+        out[:, 2 * n_modes + 3].imag = lower
+    out *= form_factor(omega, order)[:, None]
+    return out
+
+
+def _inverse_denominator(
+    omega: NDArray[np.float64], omega_n: NDArray[np.float64], zeta: NDArray[np.float64]
+) -> NDArray[np.complex128]:
+    """``1 / (omega_n^2 - omega^2 + 2 j zeta omega_n omega)``, shape (n_freq, n_modes)."""
+    real = omega_n**2 - omega[:, None] ** 2
+    imag = (2.0 * zeta * omega_n) * omega[:, None]
+    magnitude2 = real * real + imag * imag
+    out = np.empty(real.shape, dtype=complex)
+    out.real = real / magnitude2
+    out.imag = -imag / magnitude2
+    return out
 
 
 def basis_derivatives(
@@ -125,29 +145,26 @@ def basis_derivatives(
 ) -> NDArray[np.complex128]:
     """d(column) / d(omega_n, zeta), shape (n_freq, n_modes, 2 params, 2 columns).
 
-    A column is ``h (c1 / (j omega - lambda) + c2 / (j omega - conj(lambda)))`` with
-    ``h = 1 / (2 omega_d)``, so its derivative is ``h (c1 first^2 lambda' + c2 second^2
-    conj(lambda')) - column omega_d' / omega_d``.
+    With ``v = 1 / d`` (:func:`basis`) and ``g = j omega + zeta omega_n``, the columns are
+    ``v`` and ``g v / omega_d``; ``dv = -v^2 dd`` with ``dd/d omega_n = 2 omega_n +
+    2 j zeta omega`` and ``dd/d zeta = 2 j omega_n omega``.
     """
-    lam = pole(omega_n, zeta)
-    root = np.sqrt(1.0 - zeta**2)
-    omega_d = omega_n * root
-    d_lam = (-zeta + 1j * root, -omega_n - 1j * omega_n * zeta / root)  # d/d(omega_n, zeta)
-    rel_wd = (root / omega_d, -omega_n * zeta / root / omega_d)  # omega_d' / omega_d
-    jw = 1j * omega[:, None]
-    first = 1.0 / (jw - lam)
-    second = 1.0 / (jw - lam.conj())
-    scale = (0.5 / omega_d)[None, :] * form_factor(omega, order)[:, None]
-    first2 = first * first * scale
-    second2 = second * second * scale
-    col_a = (second - first) * (1j * scale)
-    col_b = (first + second) * scale
-    out = np.empty((omega.size, lam.size, 2, 2), dtype=complex)
-    for p in range(2):
-        up = first2 * d_lam[p]
-        down = second2 * np.conj(d_lam[p])
-        out[:, :, p, 0] = 1j * (down - up) - col_a * rel_wd[p]
-        out[:, :, p, 1] = up + down - col_b * rel_wd[p]
+    inverse = _inverse_denominator(omega, omega_n, zeta)
+    omega_d = omega_n * np.sqrt(1.0 - zeta**2)
+    factor = form_factor(omega, order)[:, None]
+    scaled = inverse * factor  # v (j omega)^order
+    minus_v2 = -inverse * scaled  # -v^2 (j omega)^order
+    g_over_wd = 1j * (omega[:, None] / omega_d) + zeta * omega_n / omega_d
+    out = np.empty((omega.size, omega_n.size, 2, 2), dtype=complex)
+    d_omega_n = minus_v2 * (2.0 * omega_n + 2j * zeta * omega[:, None])
+    d_zeta = minus_v2 * (2j * omega_n * omega[:, None])
+    out[:, :, 0, 0] = d_omega_n
+    out[:, :, 1, 0] = d_zeta
+    # d(g v / omega_d) = (dg v + g dv) / omega_d - (g v / omega_d) d(omega_d) / omega_d
+    col_b = g_over_wd * scaled
+    out[:, :, 0, 1] = (zeta / omega_d) * scaled + g_over_wd * d_omega_n - col_b / omega_n
+    out[:, :, 1, 1] = ((omega_n / omega_d) * scaled + g_over_wd * d_zeta
+                       + col_b * (zeta / (1.0 - zeta**2)))
     return out
 
 
