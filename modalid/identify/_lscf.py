@@ -28,6 +28,8 @@ instead of one ``O(n_out n^3)`` product per order.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
@@ -59,9 +61,27 @@ def poles_per_order(
         Per order, the continuous-time poles [rad/s] with positive imaginary part, and for
         ``m > 1`` their participation vectors, shape (n_poles, m), unit norm (else None).
     """
+    dt = 1.0 / (2.0 * freq[-1])
+    previous: NDArray[np.complex128] | None = None
+    results: list[tuple[NDArray[np.complex128], NDArray[np.complex128] | None]] = []
+    for coefficients in denominators(freq, values, orders):
+        z_roots = _roots(coefficients, previous)
+        previous = z_roots
+        results.append(_poles_and_vectors(coefficients, z_roots, dt))
+    return dt, results
+
+
+def denominators(
+    freq: NDArray[np.float64],
+    values: NDArray[np.complex128],
+    orders: tuple[int, ...],
+) -> Iterator[NDArray[np.float64]]:
+    """Denominator coefficients ``alpha_r`` (n + 1, m, m), ``alpha_n = I``, order by order.
+
+    Parameters are those of :func:`poles_per_order`; one array is yielded per order.
+    """
     n_out, m, _ = values.shape
     n_max = orders[-1]
-    dt = 1.0 / (2.0 * freq[-1])
     # each output weighted by the inverse of its RMS, so that no output dominates
     rms = np.sqrt(np.mean(np.abs(values) ** 2, axis=(1, 2)))
     rms[rms == 0] = 1.0  # an all-zero output adds nothing either way
@@ -87,19 +107,12 @@ def poles_per_order(
 
     wanted = set(orders)
     gram = np.zeros((size * m, size * m))
-    previous: NDArray[np.complex128] | None = None
-    results: list[tuple[NDArray[np.complex128], NDArray[np.complex128] | None]] = []
     for row in range(size):
         gram += w_all[row].T @ w_all[row]
         if row not in wanted:
             continue
         k = (row + 1) * m
-        reduced = t_mat[:k, :k] - gram[:k, :k]
-        coefficients = _denominator(reduced, row, m)
-        z_roots = _roots(coefficients, previous)
-        previous = z_roots
-        results.append(_poles_and_vectors(coefficients, z_roots, dt))
-    return dt, results
+        yield _denominator(t_mat[:k, :k] - gram[:k, :k], row, m)
 
 
 def _cholesky(r_mat: NDArray[np.float64], n_max: int, freq: NDArray[np.float64]
