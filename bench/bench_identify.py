@@ -46,35 +46,9 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_name] = ARGS.threads
 
 import numpy as np  # noqa: E402
+from six_modes import BAND, F_N, SNR_DB, ZETA, noisy_frf, system  # noqa: E402
 
 from modalid.identify import fit_mdof  # noqa: E402
-from modalid.synth import ModalModel  # noqa: E402
-
-F_N = np.array([410.0, 980.0, 1540.0, 1586.2, 2630.0, 3470.0])  # [Hz]; 1586.2 = 1.03 * 1540
-ZETA = np.array([0.020, 0.015, 0.012, 0.018, 0.025, 0.020])
-BAND = (100.0, 4000.0)
-SNR_DB = 40.0
-
-
-def system() -> ModalModel:
-    """Six beam-like modes at six outputs, two inputs at outputs 1 and 4 (as in the tests)."""
-    positions = (np.arange(6) + 0.5) / 6
-    shapes = np.sin(np.outer(positions, np.arange(1, 7)) * np.pi)  # (dof, mode)
-    constants = np.einsum("or,ir->roi", shapes, shapes[[0, 3]])
-    return ModalModel(F_N, ZETA, constants)
-
-
-def noisy_frf(model: ModalModel, seed: int):  # -> FRF
-    from dataclasses import replace
-
-    freq = np.arange(0.0, 4000.0 + 0.5, 1.0)
-    frf = model.frf(freq, quantity="accelerance")
-    rng = np.random.default_rng(seed)
-    rms = np.sqrt(np.mean(np.abs(frf.values) ** 2, axis=-1, keepdims=True))
-    sigma = rms * 10 ** (-SNR_DB / 20)
-    noise = sigma * (rng.standard_normal(frf.values.shape)
-                     + 1j * rng.standard_normal(frf.values.shape)) / np.sqrt(2)
-    return replace(frf, values=frf.values + noise)
 
 
 def timed(function, repeat: int):
