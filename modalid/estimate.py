@@ -262,7 +262,7 @@ def _h1(
     n_in, n_out, n_freq = gfx.shape
     if n_in == 1:  # an unexcited line divides by inf: H = 0 there
         values = np.empty((n_out, 1, n_freq), dtype=np.complex128) if out is None else out
-        np.divide(gfx[0], _input_power(gff, excited), out=values[:, 0])
+        np.multiply(gfx[0], _inverse_input_power(gff, excited), out=values[:, 0])
         return values
     values = np.zeros((n_out, n_in, n_freq), dtype=np.complex128)
     lines = np.flatnonzero(excited)
@@ -276,9 +276,16 @@ def _h1(
     return values
 
 
-def _input_power(gff: NDArray[np.complex128], excited: NDArray[np.bool_]) -> NDArray[np.float64]:
-    """One input's auto-spectrum, inf on unexcited lines (so that H and coherence are 0)."""
-    return np.where(excited, gff[0, 0].real, np.inf)
+def _inverse_input_power(gff: NDArray[np.complex128], excited: NDArray[np.bool_]
+                         ) -> NDArray[np.float64]:
+    """``1 / Gff`` of one input, 0 on unexcited lines (so that H and coherence are 0 there).
+
+    Multiplying by it is about 2x faster than dividing a complex array by a real one, which
+    numpy does as a complex division.
+    """
+    inverse = np.zeros(gff.shape[-1])
+    np.divide(1.0, gff[0, 0].real, out=inverse, where=excited)
+    return inverse
 
 
 def _coherence(
@@ -295,18 +302,38 @@ def _coherence(
     ``g^H gff^-1 g / gxx = Re(sum_i conj(gfx_io) H1_oi) / gxx_o`` with ``g = gfx[:, o]``;
     ``|gfx|^2 / (gff gxx)`` for one input, which needs no ``h1``. ``out`` may be ``gxx``.
     """
+    positive = gxx > 0
+    coherence = np.empty(gxx.shape) if out is None else out
     if gff.shape[0] == 1:
-        g = gfx[0]
-        explained = g.real * g.real
-        explained += g.imag * g.imag
-        explained /= _input_power(gff, excited)
+        _one_input_coherence(gfx[0], gxx, _inverse_input_power(gff, excited), positive,
+                             coherence)
     else:
         explained = np.real(np.einsum("iof,oif->of", np.conj(gfx), h1))
-    positive = gxx > 0
-    coherence = np.divide(explained, gxx, out=explained if out is None else out,
-                          where=positive)
+        np.divide(explained, gxx, out=coherence, where=positive)
     coherence[~positive] = 0.0
     return np.clip(coherence, 0.0, 1.0, out=coherence)
+
+
+_CHUNK_LINES = 1 << 15  # lines per pass of the one-input coherence: its buffers stay in cache
+
+
+def _one_input_coherence(
+    g: NDArray[np.complex128], gxx: NDArray[np.float64], inverse_gff: NDArray[np.float64],
+    positive: NDArray[np.bool_], out: NDArray[np.float64],
+) -> None:
+    """``|g|^2 / (gff gxx)`` where ``positive``, a few outputs at a time (``out`` may be
+    ``gxx``): measured twice as fast as whole-array passes on 16 outputs x 8193 lines."""
+    n_out, n_freq = g.shape
+    rows = max(1, _CHUNK_LINES // n_freq)
+    buffers = np.empty((2, min(rows, n_out), n_freq))
+    for a in range(0, n_out, rows):
+        b = min(a + rows, n_out)
+        explained, square = buffers[0, : b - a], buffers[1, : b - a]
+        np.multiply(g[a:b].real, g[a:b].real, out=explained)
+        np.multiply(g[a:b].imag, g[a:b].imag, out=square)
+        explained += square
+        explained *= inverse_gff
+        np.divide(explained, gxx[a:b], out=out[a:b], where=positive[a:b])
 
 
 def _h2(
