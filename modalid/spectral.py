@@ -161,6 +161,13 @@ class WelchSettings:
         return _windows(self.window, self.nperseg, self.fs, self.decay_rate,
                         self.force_samples)
 
+    def window_spectra(self) -> tuple[tuple[NDArray[np.complex128], int], ...]:
+        """``(rfft(w), lines)`` of the input and of the output window, computed once per
+        distinct setting: ``lines`` counts the leading lines where ``rfft(w)`` is not
+        rounding noise (2 for Hann, 1 for rect)."""
+        return _window_spectra(self.window, self.nperseg, self.fs, self.decay_rate,
+                               self.force_samples)
+
     def density_scale(self) -> NDArray[np.float64]:
         """Factor from segment-averaged ``conj(A) B`` to one-sided density, per line.
 
@@ -208,6 +215,21 @@ def _windows(
     force.setflags(write=False)
     exponential.setflags(write=False)
     return force, exponential
+
+
+@functools.lru_cache(maxsize=16)
+def _window_spectra(
+    name: str, n: int, fs: float, decay_rate: float, force_samples: int
+) -> tuple[tuple[NDArray[np.complex128], int], ...]:
+    """:meth:`WelchSettings.window_spectra`, read-only."""
+    out = []
+    for window in _windows(name, n, fs, decay_rate, force_samples):
+        spectrum = np.fft.rfft(window)
+        spectrum.setflags(write=False)
+        magnitude = np.abs(spectrum)
+        lines = int(np.flatnonzero(magnitude > _SIGNIFICANT * magnitude.max())[-1]) + 1
+        out.append((spectrum, lines))
+    return tuple(out)
 
 
 def _default_nperseg(fs: float, n_samples: int) -> int:
@@ -543,11 +565,8 @@ class _Plan:
         self.w_in, self.w_out = w_in, w_out
         self.detrend = settings.detrend == "constant"
         # rfft((x - m) w) = rfft(x w) - m rfft(w): the means are removed in the frequency
-        # domain, on the lines where rfft(w) is not rounding noise (2 for Hann, 1 for rect)
-        self.w_in_f = np.fft.rfft(w_in)
-        self.w_out_f = np.fft.rfft(w_out)
-        self.k_in = _significant_lines(self.w_in_f)
-        self.k_out = _significant_lines(self.w_out_f)
+        # domain, on the lines where rfft(w) is not rounding noise
+        (self.w_in_f, self.k_in), (self.w_out_f, self.k_out) = settings.window_spectra()
         most_per_block = (block_samples + n) // settings.step + 1
         self.sub_batch = int(np.clip(_CHUNK_SAMPLES // (2 * n), 1, most_per_block))
         self.hops = n // self.step if n % self.step == 0 else 0  # hops per segment
@@ -675,12 +694,6 @@ class _Scratch:
         self.gff_parts = np.empty((plan.n_in, 2 * n_freq))
         self.gfx = np.empty((plan.n_in, width, n_freq), dtype=np.complex128)
         self.gxx = np.empty((width, 2 * n_freq))
-
-
-def _significant_lines(spectrum: NDArray[np.complex128]) -> int:
-    magnitude = np.abs(spectrum)
-    significant = np.flatnonzero(magnitude > _SIGNIFICANT * magnitude.max())
-    return int(significant[-1]) + 1
 
 
 def cross_spectra(
