@@ -826,7 +826,8 @@ def _run(
     first: NDArray[np.float64] | None = None
     alive = np.zeros(n_rows, dtype=bool)
     done = 0
-    executor = ThreadPoolExecutor(max_workers=n_workers) if n_workers > 1 else None
+    # the calling thread runs one task of each block itself: one thread fewer to start
+    executor = ThreadPoolExecutor(max_workers=n_workers - 1) if n_workers > 1 else None
     try:
         for raw in record.blocks(block_samples):
             block = np.asarray(raw, dtype=np.float64)[row_select]
@@ -843,7 +844,8 @@ def _run(
                     for task in tasks:
                         work.run(segs, *task)
                 else:
-                    futures = [executor.submit(work.run, segs, *task) for task in tasks]
+                    futures = [executor.submit(work.run, segs, *task) for task in tasks[1:]]
+                    work.run(segs, *tasks[0])
                     for future in futures:
                         future.result()
                 done += segs.count
