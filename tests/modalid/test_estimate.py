@@ -330,3 +330,29 @@ def test_estimate_equals_spectra_then_frf_and_leaves_no_writable_path(rng):
         while isinstance(array, np.ndarray):
             assert not array.flags.writeable
             array = array.base
+
+
+def test_one_input_coherence_in_chunks_equals_the_formula(monkeypatch):
+    """|Gfx|^2 / (Gff Gxx), computed a few outputs at a time, equals the whole-array
+    formula (to rounding) when the outputs do not divide into the chunks, with an unexcited
+    line and an output without power both 0, and written over Gxx itself."""
+    import modalid.estimate as estimate
+
+    rng = np.random.default_rng(5)
+    n_out, n_freq = 5, 64
+    gff = (rng.random(n_freq) + 0.5).astype(complex)[None, None, :]
+    gff[0, 0, 7] = 0.0  # unexcited line
+    gfx = rng.standard_normal((1, n_out, n_freq)) + 1j * rng.standard_normal((1, n_out, n_freq))
+    gxx = np.abs(gfx[0]) ** 2 / gff[0, 0].real.clip(0.5) * (1.0 + rng.random((n_out, n_freq)))
+    gxx[3] = 0.0  # an output without power
+    with np.errstate(divide="ignore", invalid="ignore"):
+        want = np.abs(gfx[0]) ** 2 / (gff[0, 0].real * gxx)
+    want[:, 7] = 0.0
+    want[3] = 0.0
+    excited = estimate._excited_lines(gff)
+    monkeypatch.setattr(estimate, "_CHUNK_LINES", 2 * n_freq)  # chunks of 2, 2 and 1 outputs
+    got = estimate._coherence(gff, gfx, gxx.copy(), None, excited)
+    np.testing.assert_allclose(got, want, rtol=1e-13, atol=0)
+    in_place = gxx.copy()
+    assert estimate._coherence(gff, gfx, in_place, None, excited, out=in_place) is in_place
+    np.testing.assert_allclose(in_place, want, rtol=1e-13, atol=0)
