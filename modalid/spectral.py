@@ -7,7 +7,9 @@ block being read does not depend on the length of the record.
 
 Conventions are those of :func:`scipy.signal.csd` and :func:`scipy.signal.welch`:
 
-* windows from :func:`scipy.signal.get_window` (periodic, ``fftbins=True``);
+* periodic windows, as :func:`scipy.signal.get_window` (``fftbins=True``) gives them: Hann
+  ``0.5 - 0.5 cos(2 pi k / nperseg)`` (equal to scipy's to rounding, computed here so that
+  estimating needs no import of :mod:`scipy.signal`, 0.8 s), rectangular ones;
 * each segment is detrended (``"constant"``: its mean removed) before it is windowed;
 * ``scaling="density"``: one-sided spectral densities ``2 / (fs * sum(w**2))`` times the
   segment-averaged products (the 0 Hz and, for even ``nperseg``, the Nyquist line are not
@@ -34,7 +36,6 @@ from itertools import pairwise
 from typing import Any, Literal
 
 import numpy as np
-import scipy.signal
 from numpy.typing import NDArray
 
 from modalid.errors import ChannelError, InputFileError
@@ -196,9 +197,6 @@ class WelchSettings:
         }
 
 
-_SCIPY_WINDOW = {"hann": "hann", "rect": "boxcar"}
-
-
 @functools.lru_cache(maxsize=16)
 def _windows(
     name: str, n: int, fs: float, decay_rate: float, force_samples: int
@@ -208,10 +206,10 @@ def _windows(
         exponential = np.exp(-decay_rate * np.arange(n) / fs)
         force = exponential.copy()
         force[force_samples:] = 0.0
-    else:
-        force = exponential = np.asarray(
-            scipy.signal.get_window(_SCIPY_WINDOW[name], n), dtype=float
-        )
+    elif name == "hann":
+        force = exponential = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(n) / n)
+    else:  # "rect"
+        force = exponential = np.ones(n)
     force.setflags(write=False)
     exponential.setflags(write=False)
     return force, exponential

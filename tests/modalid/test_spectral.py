@@ -285,3 +285,14 @@ def test_workers_sharing_one_accumulator_lose_nothing(signals, monkeypatch):
     actual = cross_spectra(record, *names, nperseg=256, workers=2)
     for name in ("gff", "gfx", "gxx"):
         assert _close(getattr(actual, name), getattr(expected, name), rtol=1e-12), name
+
+
+@pytest.mark.parametrize("n", [2, 3, 8, 1001, 16384])
+def test_windows_equal_scipys_periodic_windows(n):
+    """Hann and rectangular windows equal scipy.signal.get_window(..., fftbins=True) to
+    rounding (computed here so that an estimate does not import scipy.signal)."""
+    for name, scipy_name in (("hann", "hann"), ("rect", "boxcar")):
+        w_in, w_out = welch_settings(1000.0, 10 * n, window=name, nperseg=n).windows()
+        want = scipy.signal.get_window(scipy_name, n)
+        np.testing.assert_allclose(w_in, want, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(w_out, want, rtol=0, atol=1e-15)
