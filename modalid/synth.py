@@ -22,7 +22,6 @@ from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import wofz
 
 from modalid._validate import as_float_array, require_positive
 from modalid.frf import FRF, FRFQuantity
@@ -534,6 +533,8 @@ def _gaussian_response(
     y = np.empty(big_t.shape, dtype=np.complex128)
     near = big_t <= _PULSE_CENTER * width
     tn, pn = big_t[near], p_full[near]
+    from scipy.special import wofz  # here: importing scipy.special costs every command 0.16 s
+
     z = -(tn + pn * width**2) / (width * np.sqrt(2.0))
     y[near] = width * np.sqrt(np.pi / 2.0) * np.exp(-(tn**2) / (2.0 * width**2)) * wofz(1j * z)
     tf, pf = big_t[~near], p_full[~near]
