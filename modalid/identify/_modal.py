@@ -148,14 +148,32 @@ def basis_derivatives(
     With ``v = 1 / d`` (:func:`basis`) and ``g = j omega + zeta omega_n``, the columns are
     ``v`` and ``g v / omega_d``; ``dv = -v^2 dd`` with ``dd/d omega_n = 2 omega_n +
     2 j zeta omega`` and ``dd/d zeta = 2 j omega_n omega``.
+
+    Computed ``_PASS_ELEMENTS`` values at a time: small temporaries come from the allocator's
+    free lists and stay in cache, where whole-band ones take fresh pages (page faults, slow
+    on a virtual machine): measured 2.0 against 1.1 ms for 3901 lines x 6 modes.
     """
+    out = np.empty((omega.size, omega_n.size, 2, 2), dtype=complex)
+    step = max(1, _PASS_ELEMENTS // max(omega_n.size, 1))
+    for first in range(0, omega.size, step):
+        lines = slice(first, first + step)
+        _basis_derivatives_into(omega[lines], omega_n, zeta, order, out[lines])
+    return out
+
+
+_PASS_ELEMENTS = 1 << 12  # complex values per temporary array of basis_derivatives (64 kB)
+
+
+def _basis_derivatives_into(
+    omega: NDArray[np.float64], omega_n: NDArray[np.float64], zeta: NDArray[np.float64],
+    order: int, out: NDArray[np.complex128],
+) -> None:
     inverse = _inverse_denominator(omega, omega_n, zeta)
     omega_d = omega_n * np.sqrt(1.0 - zeta**2)
     factor = form_factor(omega, order)[:, None]
     scaled = inverse * factor  # v (j omega)^order
     minus_v2 = -inverse * scaled  # -v^2 (j omega)^order
     g_over_wd = 1j * (omega[:, None] / omega_d) + zeta * omega_n / omega_d
-    out = np.empty((omega.size, omega_n.size, 2, 2), dtype=complex)
     d_omega_n = minus_v2 * (2.0 * omega_n + 2j * zeta * omega[:, None])
     d_zeta = minus_v2 * (2j * omega_n * omega[:, None])
     out[:, :, 0, 0] = d_omega_n
@@ -165,7 +183,6 @@ def basis_derivatives(
     out[:, :, 0, 1] = (zeta / omega_d) * scaled + g_over_wd * d_omega_n - col_b / omega_n
     out[:, :, 1, 1] = ((omega_n / omega_d) * scaled + g_over_wd * d_zeta
                        + col_b * (zeta / (1.0 - zeta**2)))
-    return out
 
 
 def stack_real(values: NDArray[np.complex128]) -> NDArray[np.float64]:
