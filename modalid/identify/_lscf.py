@@ -170,10 +170,9 @@ def _power_sums(
     padded = np.zeros((functions.shape[0], length), dtype=complex)
     start = round(first)
     padded[:, start : start + freq.size] = functions
-    # sum_k f_k exp(+2 pi j k d / length) = length * ifft(f)[d]
-    transform = np.fft.ifft(padded, axis=1) * length
+    # sum_k f_k exp(+2 pi j k d / length) = length * ifft(f)[d], scaled on the lags kept
     lags = np.arange(-n_max, n_max + 1) % length
-    return np.asarray(transform[:, lags], dtype=complex)
+    return np.asarray(np.fft.ifft(padded, axis=1)[:, lags] * length, dtype=complex)
 
 
 def _denominator(reduced: NDArray[np.float64], n: int, m: int) -> NDArray[np.float64]:
