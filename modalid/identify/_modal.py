@@ -154,14 +154,42 @@ def basis_derivatives(
     on a virtual machine): measured 2.0 against 1.1 ms for 3901 lines x 6 modes.
     """
     out = np.empty((omega.size, omega_n.size, 2, 2), dtype=complex)
-    step = max(1, _PASS_ELEMENTS // max(omega_n.size, 1))
-    for first in range(0, omega.size, step):
-        lines = slice(first, first + step)
+    for lines in _passes(omega.size, omega_n.size):
         _basis_derivatives_into(omega[lines], omega_n, zeta, order, out[lines])
     return out
 
 
+def stacked_basis_derivatives(
+    omega: NDArray[np.float64],
+    omega_n: NDArray[np.float64],
+    zeta: NDArray[np.float64],
+    order: int,
+) -> NDArray[np.float64]:
+    """``stack_real(basis_derivatives(...))``, shape (2 n_freq, n_modes, 2, 2), without the
+    whole complex array in between (two fewer fresh arrays per refinement step)."""
+    n_freq = omega.size
+    out = np.empty((2 * n_freq, omega_n.size, 2, 2))
+    chunk = np.empty((min(n_freq, _pass_lines(omega_n.size)), omega_n.size, 2, 2),
+                     dtype=complex)
+    for lines in _passes(n_freq, omega_n.size):
+        values = chunk[: lines.stop - lines.start]
+        _basis_derivatives_into(omega[lines], omega_n, zeta, order, values)
+        out[lines] = values.real
+        out[n_freq + lines.start : n_freq + lines.stop] = values.imag
+    return out
+
+
 _PASS_ELEMENTS = 1 << 12  # complex values per temporary array of basis_derivatives (64 kB)
+
+
+def _pass_lines(n_modes: int) -> int:
+    return max(1, _PASS_ELEMENTS // max(n_modes, 1))
+
+
+def _passes(n_freq: int, n_modes: int) -> list[slice]:
+    """Bands of lines of ``_PASS_ELEMENTS`` values per mode-sized temporary."""
+    step = _pass_lines(n_modes)
+    return [slice(first, min(first + step, n_freq)) for first in range(0, n_freq, step)]
 
 
 def _basis_derivatives_into(
@@ -306,7 +334,7 @@ def _derivatives(
     order: int, sol: LinearSolution,
 ) -> _Derivatives:
     n_modes = omega_n.size
-    d_basis = stack_real(basis_derivatives(omega, omega_n, zeta, order))
+    d_basis = stacked_basis_derivatives(omega, omega_n, zeta, order)
     q_d_basis = (sol.q.T @ d_basis.reshape(d_basis.shape[0], -1)).reshape(-1, n_modes, 2, 2)
     theta_modes = sol.theta[: 2 * n_modes].reshape(n_modes, 2, -1)
     q_d_model = np.einsum("Crpc,rcq->Cqrp", q_d_basis, theta_modes)

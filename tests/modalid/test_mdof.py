@@ -390,3 +390,20 @@ def test_linear_solution_is_an_orthogonal_factorisation(gap: float) -> None:
     assert np.max(np.abs(sol.residual)) < 1e-12 * np.max(np.abs(y))
     if well_conditioned:
         np.testing.assert_allclose(sol.theta, theta, rtol=1e-10, atol=0)
+
+
+def test_stacked_basis_derivatives_equal_the_stacked_complex_ones(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Band by band (here 7 lines per pass, the last one shorter), the real-stacked
+    derivatives equal stack_real of the complex ones exactly."""
+    from modalid.identify import _modal
+
+    omega = 2 * np.pi * np.linspace(200.0, 3000.0, 101)
+    omega_n = 2 * np.pi * np.array([700.0, 1500.0, 1545.0])
+    zeta = np.array([0.02, 0.01, 0.05])
+    monkeypatch.setattr(_modal, "_PASS_ELEMENTS", 7 * omega_n.size)
+    want = _modal.stack_real(_modal.basis_derivatives(omega, omega_n, zeta, 2))
+    got = _modal.stacked_basis_derivatives(omega, omega_n, zeta, 2)
+    assert got.shape == (2 * omega.size, 3, 2, 2)
+    np.testing.assert_array_equal(got, want)
