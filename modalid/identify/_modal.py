@@ -520,16 +520,16 @@ def _covariances(
         normal, _ = _normal_equations(der, sol)
     else:
         der, normal = known
-    r2 = sol.residual**2  # (2f, pairs)
-    n_obs = r2.size
+    n_obs = sol.residual.size
     dof_factor = n_obs / max(n_obs - n_params - n_cols * n_pairs, 1)
-    # projected basis derivatives (I - Q Q^T) dB, (2f, r, p, c)
-    flat = der.d_basis.reshape(n_rows, -1)
-    p_d_basis = (flat - sol.q @ der.q_d_basis.reshape(n_cols, -1)).reshape(der.d_basis.shape)
+    # projected basis derivatives (I - Q Q^T) dB, (2f, r, p, c), formed in one fresh array
+    p_d_basis = sol.q @ der.q_d_basis.reshape(n_cols, -1)
+    np.subtract(der.d_basis.reshape(n_rows, -1), p_d_basis, out=p_d_basis)
+    p_d_basis = p_d_basis.reshape(der.d_basis.shape)
     # meat = sum_{f,q} J[f,q,k] J[f,q,l] r[f,q]^2 with J[f,q,(r,p)] = Pd[f,r,p,:] theta[r,:,q]
     if n_pairs == 1:
         k_mat = sol.r_inv @ sol.q.T  # (C, 2f)
-        weighted = k_mat * (r2[:, 0] * dof_factor)
+        weighted = k_mat * (sol.residual[:, 0] ** 2 * dof_factor)
         own = (weighted @ k_mat.T)[None]
         meat, k_e_j = _sandwich_meat(p_d_basis, der.theta_modes, sol.residual, weighted)
     else:
@@ -541,7 +541,8 @@ def _covariances(
     if n_pairs == 1:
         cross = (k_e_j @ bread)[None]  # cov(K e, dx)
     else:
-        variance = np.sum(r2, axis=0) / max(n_rows - n_cols - n_params / n_pairs, 1)
+        variance = (np.einsum("fq,fq->q", sol.residual, sol.residual)
+                    / max(n_rows - n_cols - n_params / n_pairs, 1))
         own = variance[:, None, None] * (sol.r_inv @ sol.r_inv.T)[None]
         cross = np.zeros((n_pairs, n_cols, n_params))
     c_tx = gain @ cov_nl + cross
