@@ -1,5 +1,8 @@
 """CSV records and FRFs in a documented layout, read and written with pandas.
 
+pandas is imported by the functions that read or write a CSV file, not with this package:
+importing it takes 0.15 s, which every command on UFF files would otherwise pay.
+
 Record layout
 -------------
 A header block of leading ``#`` lines, one column row, one data row per sample::

@@ -9,7 +9,6 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-import pandas as pd
 from numpy.typing import NDArray
 
 from modalid.errors import ChannelError, InputFileError, UnitError
@@ -274,6 +273,8 @@ def write_csv_frf(
             data[f"coherence {out.name} [1]"] = frf.coherence[o]
     buffer = io.StringIO()
     buffer.write("\n".join(lines) + "\n")
+    import pandas as pd  # here, not at import: see the package docstring
+
     pd.DataFrame(data).to_csv(buffer, index=False, lineterminator="\n")
     text = buffer.getvalue()
 

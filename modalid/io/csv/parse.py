@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 from numpy.typing import NDArray
 
 from modalid.errors import ChannelError, InputFileError
@@ -38,6 +37,8 @@ def _locate_text(
     path: Path, column_names: Sequence[str], skip: int, n_rows: int | None, err: Exception
 ) -> Exception:
     """The error for the first non-numeric cell in ``n_rows`` rows after ``skip`` lines."""
+    import pandas as pd  # here, not at import: see the package docstring
+
     table = pd.read_csv(
         path, header=None, names=list(range(len(column_names))), skiprows=skip, nrows=n_rows,
         dtype=str, keep_default_na=False, skip_blank_lines=False, encoding="utf-8-sig",
@@ -63,6 +64,8 @@ def _read_block(
     path: Path, column_names: Sequence[str], skip: int, n_rows: int | None = None
 ) -> NDArray[np.float64]:
     """(n_rows, n_columns) numbers of the table rows after ``skip`` lines."""
+    import pandas as pd  # here, not at import: see the package docstring
+
     try:
         frame = pd.read_csv(path, nrows=n_rows, **_read_kwargs(len(column_names), skip))
     except pd.errors.EmptyDataError as err:

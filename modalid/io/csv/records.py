@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from modalid.errors import ChannelError, InputFileError
 from modalid.io._common import (
@@ -149,6 +148,8 @@ def write_csv_record(
     if time_column:
         columns.insert(0, "time [s]")
         data = np.column_stack([record.time, data])
+    import pandas as pd  # here, not at import: see the package docstring
+
     frame = pd.DataFrame(data, columns=columns)
 
     def write(temporary: Path) -> None:

@@ -8,7 +8,6 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from numpy.typing import NDArray
 
 from modalid.errors import InputFileError
@@ -144,6 +143,8 @@ class CsvStream:
         return dict(self._layout.metadata)
 
     def _chunks(self) -> Iterator[tuple[int, NDArray[np.float64]]]:
+        import pandas as pd  # here, not at import: see the package docstring
+
         layout, path = self._layout, self._path
         row = 0
         with pd.read_csv(path, chunksize=self._chunk_rows,
