@@ -62,7 +62,6 @@ from types import MappingProxyType
 from typing import Any, ClassVar, Literal
 
 import numpy as np
-import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from modalid.errors import ChannelError, FitError
@@ -519,6 +518,8 @@ def _circle_core(
             "a quarter of its power; a circle fit needs at least 5",
             band=band,
         )
+    from scipy.optimize import least_squares  # here: importing it costs every command 0.15 s
+
     x, y = points.real, points.imag
     # algebraic (Kasa) circle, then geometric refinement
     design = np.column_stack([x, y, np.ones_like(x)])
@@ -532,7 +533,7 @@ def _circle_core(
     def geometric(p: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.asarray(np.hypot(x - p[0], y - p[1]) - p[2], dtype=float)
 
-    circle = scipy.optimize.least_squares(
+    circle = least_squares(
         geometric, np.array([*centre0, radius0]), x_scale=radius0
     ).x
     centre = circle[0] + 1j * circle[1]
@@ -546,7 +547,7 @@ def _circle_core(
         return np.asarray(angles - model, dtype=float)
 
     phi0 = float(angles[k - top.start])
-    fit = scipy.optimize.least_squares(
+    fit = least_squares(
         angle_residual, np.array([phi0, 1.0, 1.0]),
         bounds=([-np.inf, 0.5, 1e-3], [np.inf, 2.0, 1e3]),
     )
