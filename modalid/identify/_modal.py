@@ -239,9 +239,9 @@ def solve_linear(columns: NDArray[np.complex128], y: NDArray[np.float64]) -> Lin
     matrices (7802 x 16) CholeskyQR2 is two Gram products and two in-place triangular solves:
     measured 0.6 ms against 1.8 ms for the column scaling and Householder QR.
     """
-    factors = _cholesky_qr2(_stack_real_fortran(columns))
-    if factors is None:
-        a = stack_real(columns)
+    a = _stack_real_fortran(columns)
+    factors = _cholesky_qr2(a)
+    if factors is None:  # a is untouched
         scale = np.linalg.norm(a, axis=0)
         scale[scale == 0] = 1.0
         q, r = scipy.linalg.qr(a / scale, mode="economic", check_finite=False)
@@ -276,6 +276,7 @@ def _cholesky_qr2(
         return None
     r1 *= scale[None, :]  # Gram = (R1 D)^T (R1 D): the factor of a itself
     q = _right_solve(a, r1)
+    # below the condition limit Q1 is orthonormal to ~1e-4 at worst: Q1^T Q1 is definite
     r2 = scipy.linalg.cholesky(q.T @ q, check_finite=False)
     q = _right_solve(q, r2)
     r_inv = scipy.linalg.solve_triangular(r2 @ r1, np.eye(r1.shape[0]), check_finite=False)
