@@ -260,7 +260,7 @@ def _h1(
     ``out``: where to write a one-input H1 (it may be ``gfx`` itself, reshaped).
     """
     n_in, n_out, n_freq = gfx.shape
-    if n_in == 1:  # an unexcited line divides by inf: H = 0 there
+    if n_in == 1:  # 1/Gff is 0 on an unexcited line: H = 0 there
         values = np.empty((n_out, 1, n_freq), dtype=np.complex128) if out is None else out
         np.multiply(gfx[0], _inverse_input_power(gff, excited), out=values[:, 0])
         return values
