@@ -60,6 +60,8 @@ _UNITS: Mapping[str, str] = MappingProxyType(
         "zeta": "1",
         "f_n_std": "Hz",
         "zeta_std": "1",
+        "shape_real": "1",  # unit-norm mode shapes
+        "shape_imag": "1",
         "modal_constant_real": "1/kg",
         "modal_constant_imag": "1/kg",
         "band": "Hz",

@@ -231,7 +231,7 @@ def test_modal_fit_synthesis_and_pairs(exact: FRF) -> None:
         fit.mode_estimate(0, output="out9")
     entry = fit.to_dict()
     assert set(entry["modes"][0]) >= {"f_n", "zeta", "f_n_std", "zeta_std"}
-    assert all(key in entry["units"] for key in ("f_n", "zeta", "f_n_std", "zeta_std"))
+    assert set(entry["modes"][0]) <= set(entry["units"])  # every key of a mode has a unit
     assert len(entry["modes"]) == 6
     assert entry["method"] == "plscf"
 
