@@ -137,59 +137,38 @@ def _inverse_denominator(
     return out
 
 
-def basis_derivatives(
-    omega: NDArray[np.float64],
-    omega_n: NDArray[np.float64],
-    zeta: NDArray[np.float64],
-    order: int,
-) -> NDArray[np.complex128]:
-    """d(column) / d(omega_n, zeta), shape (n_freq, n_modes, 2 params, 2 columns).
-
-    With ``v = 1 / d`` (:func:`basis`) and ``g = j omega + zeta omega_n``, the columns are
-    ``v`` and ``g v / omega_d``; ``dv = -v^2 dd`` with ``dd/d omega_n = 2 omega_n +
-    2 j zeta omega`` and ``dd/d zeta = 2 j omega_n omega``.
-
-    Computed ``_PASS_ELEMENTS`` values at a time: small temporaries come from the allocator's
-    free lists and stay in cache, where whole-band ones take fresh pages (page faults, slow
-    on a virtual machine): measured 2.0 against 1.1 ms for 3901 lines x 6 modes.
-    """
-    out = np.empty((omega.size, omega_n.size, 2, 2), dtype=complex)
-    for lines in _passes(omega.size, omega_n.size):
-        _basis_derivatives_into(omega[lines], omega_n, zeta, order, out[lines])
-    return out
-
-
 def stacked_basis_derivatives(
     omega: NDArray[np.float64],
     omega_n: NDArray[np.float64],
     zeta: NDArray[np.float64],
     order: int,
 ) -> NDArray[np.float64]:
-    """``stack_real(basis_derivatives(...))``, shape (2 n_freq, n_modes, 2, 2), without the
-    whole complex array in between (two fewer fresh arrays per refinement step)."""
+    """d(column) / d(omega_n, zeta), real-stacked like :func:`stack_real`: shape
+    (2 n_freq, n_modes, 2 params, 2 columns).
+
+    With ``v = 1 / d`` (:func:`basis`) and ``g = j omega + zeta omega_n``, the columns are
+    ``v`` and ``g v / omega_d``; ``dv = -v^2 dd`` with ``dd/d omega_n = 2 omega_n +
+    2 j zeta omega`` and ``dd/d zeta = 2 j omega_n omega``.
+
+    Computed ``_PASS_ELEMENTS`` complex values at a time and written real-stacked: small
+    temporaries come from the allocator's free lists and stay in cache, where whole-band
+    ones take fresh pages (page faults, slow on a virtual machine): measured 2.0 against
+    1.0 ms for 3901 lines x 6 modes.
+    """
     n_freq = omega.size
     out = np.empty((2 * n_freq, omega_n.size, 2, 2))
-    chunk = np.empty((min(n_freq, _pass_lines(omega_n.size)), omega_n.size, 2, 2),
-                     dtype=complex)
-    for lines in _passes(n_freq, omega_n.size):
-        values = chunk[: lines.stop - lines.start]
-        _basis_derivatives_into(omega[lines], omega_n, zeta, order, values)
-        out[lines] = values.real
-        out[n_freq + lines.start : n_freq + lines.stop] = values.imag
+    step = max(1, _PASS_ELEMENTS // max(omega_n.size, 1))
+    chunk = np.empty((min(n_freq, step), omega_n.size, 2, 2), dtype=complex)
+    for first in range(0, n_freq, step):
+        last = min(first + step, n_freq)
+        values = chunk[: last - first]
+        _basis_derivatives_into(omega[first:last], omega_n, zeta, order, values)
+        out[first:last] = values.real
+        out[n_freq + first : n_freq + last] = values.imag
     return out
 
 
-_PASS_ELEMENTS = 1 << 12  # complex values per temporary array of basis_derivatives (64 kB)
-
-
-def _pass_lines(n_modes: int) -> int:
-    return max(1, _PASS_ELEMENTS // max(n_modes, 1))
-
-
-def _passes(n_freq: int, n_modes: int) -> list[slice]:
-    """Bands of lines of ``_PASS_ELEMENTS`` values per mode-sized temporary."""
-    step = _pass_lines(n_modes)
-    return [slice(first, min(first + step, n_freq)) for first in range(0, n_freq, step)]
+_PASS_ELEMENTS = 1 << 12  # complex values per temporary of stacked_basis_derivatives (64 kB)
 
 
 def _basis_derivatives_into(

@@ -340,15 +340,22 @@ def test_polynomial_roots_known_truth(k: int, j: int) -> None:
 
 
 @pytest.mark.parametrize("order", [0, 1, 2])
-def test_basis_derivatives_match_central_differences(order: int) -> None:
-    """d(column)/d(omega_n, zeta) of the modal basis (Re A and Im A columns of each mode)
-    equals the central difference of :func:`basis` (truncation error ~h^2: 1e-7 relative)."""
+@pytest.mark.parametrize("lines_per_pass", [None, 8])
+def test_basis_derivatives_match_central_differences(
+    order: int, lines_per_pass: int | None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """d(column)/d(omega_n, zeta) of the modal basis (Re A and Im A columns of each mode),
+    real-stacked, equals the central difference of :func:`basis` (truncation error ~h^2:
+    1e-7 relative), also when computed 8 lines at a time (the last pass shorter)."""
     from modalid.identify import _modal
 
     omega = 2 * np.pi * np.linspace(200.0, 3000.0, 301)
     omega_n = 2 * np.pi * np.array([700.0, 1500.0, 1545.0])
     zeta = np.array([0.02, 0.01, 0.05])
-    analytic = _modal.basis_derivatives(omega, omega_n, zeta, order)  # (f, r, p, c)
+    if lines_per_pass is not None:
+        monkeypatch.setattr(_modal, "_PASS_ELEMENTS", lines_per_pass * omega_n.size)
+    analytic = _modal.stacked_basis_derivatives(omega, omega_n, zeta, order)  # (2f, r, p, c)
+    assert analytic.shape == (2 * omega.size, 3, 2, 2)
     for r in range(omega_n.size):
         for p, (values, h) in enumerate(((omega_n, 1e-6 * omega_n[r]), (zeta, 1e-6 * zeta[r]))):
             plus, minus = values.copy(), values.copy()
@@ -357,7 +364,7 @@ def test_basis_derivatives_match_central_differences(order: int) -> None:
             args = [(plus, zeta), (minus, zeta)] if p == 0 else [(omega_n, plus), (omega_n, minus)]
             hi = _modal.basis(omega, *args[0], order, residuals=False)[:, 2 * r : 2 * r + 2]
             lo = _modal.basis(omega, *args[1], order, residuals=False)[:, 2 * r : 2 * r + 2]
-            numeric = (hi - lo) / (2 * h)
+            numeric = _modal.stack_real((hi - lo) / (2 * h))
             scale = np.max(np.abs(numeric))
             np.testing.assert_allclose(analytic[:, r, p, :], numeric, rtol=0, atol=1e-7 * scale)
 
@@ -390,20 +397,3 @@ def test_linear_solution_is_an_orthogonal_factorisation(gap: float) -> None:
     assert np.max(np.abs(sol.residual)) < 1e-12 * np.max(np.abs(y))
     if well_conditioned:
         np.testing.assert_allclose(sol.theta, theta, rtol=1e-10, atol=0)
-
-
-def test_stacked_basis_derivatives_equal_the_stacked_complex_ones(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    """Band by band (here 7 lines per pass, the last one shorter), the real-stacked
-    derivatives equal stack_real of the complex ones exactly."""
-    from modalid.identify import _modal
-
-    omega = 2 * np.pi * np.linspace(200.0, 3000.0, 101)
-    omega_n = 2 * np.pi * np.array([700.0, 1500.0, 1545.0])
-    zeta = np.array([0.02, 0.01, 0.05])
-    monkeypatch.setattr(_modal, "_PASS_ELEMENTS", 7 * omega_n.size)
-    want = _modal.stack_real(_modal.basis_derivatives(omega, omega_n, zeta, 2))
-    got = _modal.stacked_basis_derivatives(omega, omega_n, zeta, 2)
-    assert got.shape == (2 * omega.size, 3, 2, 2)
-    np.testing.assert_array_equal(got, want)
