@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import MassForm, PlatformInertia
+from hexvib.kinematics import SINGULAR_CONDITION
 from hexvib.model import DOFS, PlatformModel
 from hexvib.pose import Pose
 from modalid.podtable import PodTable
@@ -309,7 +310,7 @@ def modal_sweep(
     *,
     mass_form: MassForm = "paper",
     extrapolate: bool = False,
-    max_condition: float = 1e8,
+    max_condition: float = SINGULAR_CONDITION,
 ) -> ModalResult:
     """Undamped modes and modal damping at many poses at once, masking unusable poses.
 
