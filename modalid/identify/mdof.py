@@ -37,7 +37,14 @@ from modalid.errors import ChannelError, FitError
 from modalid.frf import FRF, FRFQuantity
 from modalid.identify import _lscf, _modal
 from modalid.identify.sdof import ModeEstimate, _model_frf, band_lines, check_form, json_float
-from modalid.identify.stabilization import PoleCluster, StabilizationChart, select_poles
+from modalid.identify.stabilization import (
+    F_TOL,
+    MAC_MIN,
+    ZETA_TOL,
+    PoleCluster,
+    StabilizationChart,
+    select_poles,
+)
 from modalid.records import Channel
 
 __all__ = [
@@ -360,9 +367,9 @@ def estimate_poles(
     *,
     orders: Sequence[int] = DEFAULT_ORDERS,
     method: MdofMethod = "plscf",
-    f_tol: float = 0.01,
-    zeta_tol: float = 0.05,
-    mac_min: float = 0.98,
+    f_tol: float = F_TOL,
+    zeta_tol: float = ZETA_TOL,
+    mac_min: float = MAC_MIN,
 ) -> StabilizationChart:
     """(p)LSCF poles for every model order in ``orders`` -> stabilization chart.
 
@@ -577,9 +584,9 @@ def fit_mdof(
     orders: Sequence[int] = DEFAULT_ORDERS,
     refine: bool = True,
     residuals: bool = True,
-    f_tol: float = 0.01,
-    zeta_tol: float = 0.05,
-    mac_min: float = 0.98,
+    f_tol: float = F_TOL,
+    zeta_tol: float = ZETA_TOL,
+    mac_min: float = MAC_MIN,
     min_fraction: float = 0.4,
     zeta_max: float = 0.2,
 ) -> ModalFit:

@@ -30,6 +30,11 @@ from numpy.typing import NDArray
 
 __all__ = ["PoleCluster", "StabilizationChart", "select_poles"]
 
+# default stability tolerances (module docstring), shared with the MDOF fit's keywords
+F_TOL = 0.01
+ZETA_TOL = 0.05
+MAC_MIN = 0.98
+
 
 def _readonly(array: NDArray) -> NDArray:  # type: ignore[type-arg]
     array = np.array(array)
@@ -79,9 +84,9 @@ class StabilizationChart:
     mac_previous: NDArray[np.float64]
     band: tuple[float, float]
     method: str
-    f_tol: float = 0.01
-    zeta_tol: float = 0.05
-    mac_min: float = 0.98
+    f_tol: float = F_TOL
+    zeta_tol: float = ZETA_TOL
+    mac_min: float = MAC_MIN
 
     def __post_init__(self) -> None:
         for name in ("orders", "order", "pole", "f_n", "zeta", "is_stable_frequency",
@@ -104,9 +109,9 @@ class StabilizationChart:
         *,
         band: tuple[float, float],
         method: str,
-        f_tol: float = 0.01,
-        zeta_tol: float = 0.05,
-        mac_min: float = 0.98,
+        f_tol: float = F_TOL,
+        zeta_tol: float = ZETA_TOL,
+        mac_min: float = MAC_MIN,
     ) -> StabilizationChart:
         """Chart of the poles per order (positive imaginary part), keeping those in ``band``.
 
