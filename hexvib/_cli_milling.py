@@ -37,12 +37,18 @@ from hexvib.machining import (
 from hexvib.milling import TI6AL4V_BUDAK_1996, MillingCondition, paper_condition
 from hexvib.model import DOFS
 from hexvib.pose import Pose
+from modalid._cliargs import output_folder, real, require_memory
 from modalid.io.atomic import atomic_output, atomic_write_text
 
 __all__ = ["add_milling_parsers"]
 
 _MM = 1e-3
 _DEFAULT_LIMIT = 10e-6
+_BYTES_PER_SPEED = 4096  # per spindle speed, configuration and cut: harmonics, amplitudes,
+#                          chatter limit and CSV row, an upper estimate
+_CONFIGURATIONS_HELP = "\n".join(
+    f"{c.number} = Z {c.height / _MM:g} mm, {c.mass:g} kg ({c.label.split(',')[0]})"
+    for c in PAPER_CONFIGURATIONS)
 
 
 def _write(text: str) -> None:
@@ -51,13 +57,13 @@ def _write(text: str) -> None:
 
 # -- inputs ------------------------------------------------------------------------------
 def _add_common(parser: argparse.ArgumentParser) -> None:
-    from hexvib.cli import add_model_arguments
+    from hexvib.cli import add_model_arguments, point_mm
 
-    parser.add_argument("--rpm", nargs=3, type=float, default=(200.0, 20000.0, 1.0),
-                        metavar=("FROM", "TO", "STEP"),
-                        help="spindle speeds [rpm] (default 200 20000 1); resonance speeds "
-                             "and their half-power points are added")
-    parser.add_argument("--tool-point", nargs=3, type=float, metavar=("X", "Y", "Z"),
+    parser.add_argument("--rpm", nargs=3, type=real(low=0.0, low_open=True, unit="rpm"),
+                        default=(200.0, 20000.0, 1.0), metavar=("FROM", "TO", "STEP"),
+                        help="spindle speeds [rpm], FROM to TO by STEP, each > 0; resonance "
+                             "speeds and their half-power points are added")
+    parser.add_argument("--tool-point", nargs=3, type=point_mm, metavar=("X", "Y", "Z"),
                         help="tool point in {P} [mm] (default: the moving mass's centre)")
     parser.add_argument("--no-chatter", action="store_true",
                         help="skip the chatter stability lobes")
@@ -75,17 +81,29 @@ def _configurations(args: argparse.Namespace) -> list[TableConfiguration]:
         mass = float(args.mass)
         return [TableConfiguration(0, f"pose {list(args.pose)} mm/deg, {mass:g} kg",
                                    Pose.from_mm_deg(*args.pose), mass)]
-    if args.config not in range(1, 7):
-        raise MillingInputError(f"--config must be 1..6 (Table 2), got {args.config}")
+    if args.mass is not None:
+        raise MillingInputError("--mass goes with --pose; --config takes Table 2's mass")
     return [PAPER_CONFIGURATIONS[args.config - 1]]
+
+
+def _check_speeds(rpm: tuple[float, float, float], n_cases: int) -> None:
+    """Refuse a spindle-speed grid that cannot fit in memory (before it is made)."""
+    start, stop, step = rpm
+    if stop < start:
+        raise MillingInputError(f"--rpm {start:g} {stop:g} {step:g}: need FROM <= TO")
+    require_memory((stop - start) / step + 1, _BYTES_PER_SPEED * n_cases,
+                   f"spindle speeds (--rpm {start:g} {stop:g} {step:g})", MillingInputError)
 
 
 def _dynamics(args: argparse.Namespace, configurations: list[TableConfiguration]
               ) -> tuple[list[PlatformDynamics], Any]:
-    from hexvib.cli import model_inputs
+    from hexvib.cli import check_mass, model_inputs
     from hexvib.model import PlatformModel
 
     inputs = model_inputs(args)
+    for configuration in configurations:
+        option = "--mass" if configuration.number == 0 else f"configuration {configuration.number}"
+        check_mass(configuration.mass, inputs.geometry, option)
     point = None if args.tool_point is None else np.asarray(args.tool_point) * _MM
     dynamics = []
     for configuration in configurations:
@@ -148,6 +166,7 @@ _UNITS = {"spindle_speed": "rpm", "tooth_frequency": "Hz", "natural_frequency": 
 # -- hexvib milling ------------------------------------------------------------------------
 def _run_milling(args: argparse.Namespace) -> int:
     condition = _operation_condition(args.operation, args.direction)
+    _check_speeds(args.rpm, 1)
     dynamics, inputs = _dynamics(args, _configurations(args))
     sweep = sweep_spindle_speed(dynamics, condition, tuple(args.rpm))
     table = resonance_table(dynamics, condition, (args.rpm[0], args.rpm[1]))
@@ -261,10 +280,6 @@ def _run_map(args: argparse.Namespace) -> int:
     operations = [_operation_condition(op, direction) for op, direction in PAPER_OPERATIONS]
     if args.operations:
         wanted = set(args.operations)
-        unknown = wanted - {f"{op}-{d}" for op, d in PAPER_OPERATIONS}
-        if unknown:
-            raise MillingInputError(f"unknown operation(s) {sorted(unknown)} (use e.g. "
-                                    "roughing-up, finishing-down)")
         operations = [c for c in operations
                       if f"{c.operation.value}-{c.direction.value}" in wanted]
     if args.heights is not None:
@@ -272,11 +287,11 @@ def _run_map(args: argparse.Namespace) -> int:
         configurations = [TableConfiguration(0, f"Z {z:g} mm, {m:g} kg",
                                              Pose.from_mm_deg(0, 0, z), m)
                           for z in args.heights for m in masses]
+    elif args.masses:
+        raise MillingInputError("--masses needs --heights (Table 2 fixes the masses)")
     else:
-        bad = [n for n in (args.config or []) if n not in range(1, 7)]
-        if bad:
-            raise MillingInputError(f"--config must be 1..6 (Table 2), got {bad}")
         configurations = [PAPER_CONFIGURATIONS[n - 1] for n in (args.config or range(1, 7))]
+    _check_speeds(args.rpm, len(configurations) * len(operations))
     dynamics, inputs = _dynamics(args, configurations)
     sweep = sweep_spindle_speed(dynamics, operations, tuple(args.rpm))
     table = resonance_table(dynamics, operations, (args.rpm[0], args.rpm[1]))
@@ -319,8 +334,6 @@ def _run_map(args: argparse.Namespace) -> int:
     }
     if args.output is not None:
         folder = args.output
-        if folder.exists() and not folder.is_dir():
-            raise MillingInputError(f"{folder}: --output must be a folder, not a file")
         folder.mkdir(parents=True, exist_ok=True)
         buffer = io.StringIO()
         writer = csv.writer(buffer, lineterminator="\n")
@@ -379,21 +392,33 @@ def _run_map(args: argparse.Namespace) -> int:
 
 def add_milling_parsers(subparsers: Any) -> None:
     """Add ``milling`` and ``map`` to a ``hexvib`` subparsers object."""
+    from hexvib.cli import MASS_KG
+
     milling = subparsers.add_parser(
         "milling", help="platform vibration under the paper's milling forces",
         description="Steady-state vibration of the table under roughing or finishing forces "
                     "(Ti6Al4V, 3-flute 20 mm end mill) over spindle speed, with the resonance "
                     "speeds and the chatter limit at the tool point.")
-    milling.add_argument("--operation", choices=("roughing", "finishing"), required=True)
-    milling.add_argument("--direction", choices=("up", "down"), required=True)
+    milling.add_argument("--operation", choices=("roughing", "finishing"), required=True,
+                         help="the paper's cuts (Table 5, Ti6Al4V):\n"
+                              "roughing = axial depth a 4 mm, full slot (a_e 20 mm), f_z "
+                              "0.15 mm per tooth\n"
+                              "finishing = axial depth a 1 mm, full slot, f_z 0.10 mm per tooth")
+    milling.add_argument("--direction", choices=("up", "down"), required=True,
+                         help="up (conventional) or down (climb) milling")
     where = milling.add_mutually_exclusive_group(required=True)
-    where.add_argument("--pose", nargs=6, type=float, metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
+    where.add_argument("--pose", nargs=6, type=real(),
+                       metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
                        help="platform centre [mm] and angles [deg] (needs --mass)")
-    where.add_argument("--config", type=int, metavar="1..6", help="a Table 2 configuration")
-    milling.add_argument("--mass", type=float, metavar="KG",
-                         help="moving mass with --pose, platform plus payload [kg]")
+    where.add_argument("--config", type=int, choices=range(1, 7), metavar="1..6",
+                       help="a Table 2 configuration, centre at X = Y = 0, no rotation:\n"
+                            + _CONFIGURATIONS_HELP)
+    milling.add_argument("--mass", type=MASS_KG, metavar="KG",
+                         help="moving mass with --pose, platform plus payload [kg], within the "
+                              "geometry's payload range")
     milling.add_argument("--output", type=Path, metavar="FILE",
-                         help="write the per-speed table (CSV, or JSON with --json)")
+                         help="write the per-speed table (CSV, or JSON with --json; default: "
+                              "print the summary only)")
     _add_common(milling)
     milling.set_defaults(func=_run_milling)
 
@@ -402,19 +427,25 @@ def add_milling_parsers(subparsers: Any) -> None:
         description="Sweeps over spindle speed for Table 2's configurations (or a height x "
                     "mass grid) and the four cuts; writes Table 5 / 6 analogues, the safe "
                     "spindle-speed bands for an amplitude limit and figures.")
-    maps.add_argument("--config", type=int, nargs="+", metavar="N",
-                      help="Table 2 configurations (default all six)")
-    maps.add_argument("--heights", type=float, nargs="+", metavar="MM",
-                      help="platform heights Z [mm] instead of Table 2")
-    maps.add_argument("--masses", type=float, nargs="+", metavar="KG",
-                      help="moving masses [kg] with --heights (default 40.6 90.6)")
+    maps.add_argument("--config", type=int, nargs="+", choices=range(1, 7), metavar="N",
+                      help="Table 2 configurations (default: all six):\n" + _CONFIGURATIONS_HELP)
+    maps.add_argument("--heights", type=real(), nargs="+", metavar="MM",
+                      help="platform heights Z [mm] instead of Table 2 (X = Y = 0, no rotation)")
+    maps.add_argument("--masses", type=MASS_KG, nargs="+", metavar="KG",
+                      help="moving masses [kg] with --heights, within the geometry's payload "
+                           "range (default: 40.6 90.6)")
     maps.add_argument("--operations", nargs="+", metavar="OP",
-                      help="subset of roughing-up roughing-down finishing-up finishing-down")
-    maps.add_argument("--limit", type=float, default=_DEFAULT_LIMIT, metavar="M",
-                      help="allowed translation amplitude [m] (default 1e-5)")
-    maps.add_argument("--rotation-limit", type=float, metavar="RAD",
-                      help="allowed rotation amplitude [rad] (default: not checked)")
-    maps.add_argument("--output", type=Path, metavar="DIR",
-                      help="folder for tables (CSV, JSON) and figures (PNG); created if needed")
+                      choices=[f"{op}-{d}" for op, d in PAPER_OPERATIONS],
+                      help="subset of roughing-up roughing-down finishing-up finishing-down "
+                           "(default: all four)")
+    maps.add_argument("--limit", type=real(low=0.0, low_open=True, unit="m"),
+                      default=_DEFAULT_LIMIT, metavar="M",
+                      help="allowed translation amplitude [m] of a safe speed")
+    maps.add_argument("--rotation-limit", type=real(low=0.0, low_open=True, unit="rad"),
+                      metavar="RAD",
+                      help="allowed rotation amplitude [rad] (default: rotations not checked)")
+    maps.add_argument("--output", type=output_folder, metavar="DIR",
+                      help="folder for tables (CSV, JSON) and figures (PNG); created if needed, "
+                           "files of the same names replaced (default: print the summary only)")
     _add_common(maps)
     maps.set_defaults(func=_run_map)

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from modalid_datasets import dataset_path
 
+from hexvib import __version__
 from hexvib._cli_milling import add_milling_parsers
 from hexvib.errors import HexvibError, HexvibInputError
 from hexvib.geometry import HexapodGeometry
@@ -34,15 +35,32 @@ from hexvib.model import DOFS, PlatformModel
 from hexvib.pose import Pose
 from hexvib.response import harmonic_response, response_to_load
 from hexvib.sweep import sweep_workspace
+from modalid._cliargs import (
+    CliParser,
+    integer,
+    one_line_warnings,
+    output_folder,
+    real,
+    require_memory,
+)
 from modalid.errors import ModalidError
 from modalid.io.atomic import atomic_write_text
 from modalid.io.podtable import read_podtable_csv
 from modalid.podtable import PodTable
 
-__all__ = ["COMMANDS", "ModelInputs", "add_model_arguments", "build_parser", "main",
-           "model_inputs"]
+__all__ = ["COMMANDS", "ModelInputs", "add_model_arguments", "build_parser", "check_mass",
+           "main", "model_inputs", "point_mm"]
 
 _MM = 1e-3
+_MAX_POINT_MM = 1e4  # a load / tool point 10 m from {P} is a unit slip (mm), not the table
+_BYTES_PER_LINE = 4096  # harmonic: 6x6 complex FRF, amplitudes and CSV text per line, upper
+_BYTES_PER_POSE = 4096  # sweep: 6x6 matrices, eigen-solution and CSV row per grid point, upper
+
+MASS_KG = real(low=0.0, low_open=True, unit="kg")
+"""Type of every moving-mass option [kg]: finite and > 0 (the payload range is checked next)."""
+
+point_mm = real(low=-_MAX_POINT_MM, high=_MAX_POINT_MM, unit="mm")
+"""Type of a coordinate of a load or tool point in ``{P}`` [mm], within 10 m of the origin."""
 
 _UNITS_MODES = {
     "natural_frequencies": "Hz",
@@ -63,16 +81,19 @@ _UNITS_MODES = {
 def add_model_arguments(parser: argparse.ArgumentParser, *, single_pose: bool = True) -> None:
     """Options shared by the subcommands: geometry, pods, mass, inertia, mass form (and pose)."""
     if single_pose:
-        parser.add_argument("--pose", nargs=6, type=float, required=True,
+        parser.add_argument("--pose", nargs=6, type=real(), required=True,
                             metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
                             help="platform centre position [mm] and angles of R = Rz Ry Rx "
-                                 "[deg], as the paper's Table 2")
-        parser.add_argument("--mass", type=float, required=True, metavar="KG",
-                            help="moving mass, platform plus payload [kg]")
+                                 "[deg], as the paper's Table 2 (e.g. 0 0 930 0 0 0)")
+        parser.add_argument("--mass", type=MASS_KG, required=True, metavar="KG",
+                            help="moving mass, platform plus payload [kg], within the "
+                                 "geometry's payload range (paper: 40.6-90.6 kg)")
     group = parser.add_mutually_exclusive_group()
-    group.add_argument("--inertia", nargs=3, type=float, metavar=("IXX", "IYY", "IZZ"),
+    group.add_argument("--inertia", nargs=3, type=real(low=0.0, low_open=True, unit="kg m^2"),
+                       metavar=("IXX", "IYY", "IZZ"),
                        help="principal inertia of platform plus payload about the {P} origin "
-                            "[kg m^2], mass centre at the origin")
+                            "[kg m^2], each > 0, mass centre at the origin (default: see "
+                            "--payload-shape)")
     group.add_argument("--payload-shape", choices=("cube", "scaled"), default="cube",
                        help="default inertia: 'cube' = bare platform plus a steel cube on its "
                             "top face (default); 'scaled' = bare platform scaled to the mass")
@@ -85,7 +106,8 @@ def add_model_arguments(parser: argparse.ArgumentParser, *, single_pose: bool = 
                         help="M_V block-diagonal as eq. (10) ('paper', default) or with the "
                              "translation-rotation coupling of an offset mass centre "
                              "('rigid_body')")
-    parser.add_argument("--json", action="store_true", help="print JSON instead of text")
+    parser.add_argument("--json", action="store_true",
+                        help="print JSON (with a units object) instead of text")
 
 
 @dataclass(frozen=True)
@@ -133,17 +155,24 @@ def model_inputs(args: argparse.Namespace) -> ModelInputs:
     return ModelInputs(geometry, pods, inertia_of, text, tuple(files))
 
 
-def _check_mass(mass: float, geometry: HexapodGeometry) -> None:
+def check_mass(mass: float, geometry: HexapodGeometry, option: str = "--mass") -> None:
+    """The one rule for every moving mass of the command line: inside the payload range.
+
+    Raises
+    ------
+    HexvibInputError
+        If ``mass`` [kg] is outside ``geometry.payload_mass_range`` (names the option).
+    """
     low, high = geometry.payload_mass_range
     if not (low - 1e-9 <= mass <= high + 1e-9):
         raise HexvibInputError(
-            f"mass {mass:g} kg is outside the geometry's payload range {low:g}-{high:g} kg"
+            f"{option} {mass:g} kg is outside the geometry's payload range {low:g}-{high:g} kg"
         )
 
 
 def _single_model(args: argparse.Namespace) -> tuple[PlatformModel, ModelInputs]:
     inputs = model_inputs(args)
-    _check_mass(args.mass, inputs.geometry)
+    check_mass(args.mass, inputs.geometry)
     pose = Pose.from_mm_deg(*args.pose)
     model = PlatformModel.at_pose(inputs.geometry, pose, inputs.pods[0],
                                   inputs.inertia_of(args.mass), mass_form=args.mass_form)
@@ -211,12 +240,15 @@ def _register_modes(subparsers: Any) -> None:
 def _run_harmonic(args: argparse.Namespace) -> int:
     if not (0 <= args.fmin < args.fmax):
         raise HexvibInputError(f"need 0 <= --fmin < --fmax, got {args.fmin:g}, {args.fmax:g}")
-    if args.n < 2:
-        raise HexvibInputError(f"--n must be >= 2, got {args.n}")
+    require_memory(args.n, _BYTES_PER_LINE, "frequency lines (--n)", HexvibInputError)
     model, inputs = _single_model(args)
     freq = np.linspace(args.fmin, args.fmax, args.n)
     point = np.asarray(args.point, dtype=np.float64) * _MM
     amplitudes = response_to_load(model, freq, args.force, args.moment, point)
+    if not np.all(np.isfinite(amplitudes)):
+        raise HexvibInputError(
+            f"the response to --force {' '.join(map(str, args.force))} N, --moment "
+            f"{' '.join(map(str, args.moment))} N m overflows; give loads of a machine")
     magnitude = np.abs(amplitudes)
     peaks = np.argmax(magnitude, axis=1)
     if args.output is not None:
@@ -283,18 +315,24 @@ def _register_harmonic(subparsers: Any) -> None:
         description="Complex amplitudes of the platform DOFs under a harmonic force at a "
                     "point of the platform and a moment, both in {P}.")
     add_model_arguments(parser)
-    parser.add_argument("--force", nargs=3, type=float, required=True,
+    parser.add_argument("--force", nargs=3, type=real(unit="N"), required=True,
                         metavar=("FX", "FY", "FZ"), help="force amplitude in {P} [N]")
-    parser.add_argument("--moment", nargs=3, type=float, default=[0.0, 0.0, 0.0],
+    parser.add_argument("--moment", nargs=3, type=real(unit="N m"), default=[0.0, 0.0, 0.0],
                         metavar=("MX", "MY", "MZ"), help="moment amplitude in {P} [N m]")
-    parser.add_argument("--point", nargs=3, type=float, default=[0.0, 0.0, 0.0],
+    parser.add_argument("--point", nargs=3, type=point_mm, default=[0.0, 0.0, 0.0],
                         metavar=("PX", "PY", "PZ"),
-                        help="force application point in {P} [mm] (default the {P} origin)")
-    parser.add_argument("--fmin", type=float, required=True, help="first frequency [Hz]")
-    parser.add_argument("--fmax", type=float, required=True, help="last frequency [Hz]")
-    parser.add_argument("--n", type=int, default=2001, help="number of frequency lines")
+                        help="force application point in {P} [mm], each within "
+                             f"+-{_MAX_POINT_MM:g} mm (default: the {{P}} origin)")
+    parser.add_argument("--fmin", type=real(low=0.0, unit="Hz"), required=True, metavar="HZ",
+                        help="first frequency [Hz], >= 0")
+    parser.add_argument("--fmax", type=real(low=0.0, low_open=True, unit="Hz"), required=True,
+                        metavar="HZ", help="last frequency [Hz], > FMIN")
+    parser.add_argument("--n", type=integer(low=2), default=2001, metavar="LINES",
+                        help="number of frequency lines [1], evenly spaced from --fmin to "
+                             "--fmax; refused when they cannot fit in memory")
     parser.add_argument("--output", type=Path, metavar="FILE",
-                        help=".csv: the response amplitudes; .uff: the 6x6 receptance FRF")
+                        help=".csv: the response amplitudes; .uff: the 6x6 receptance FRF "
+                             "(default: print the peaks only)")
     parser.set_defaults(func=_run_harmonic)
 
 
@@ -305,6 +343,7 @@ def _range(values: Sequence[float] | None, default: float, scale: float) -> np.n
     low, high, count = values
     if count < 1 or count != int(count):
         raise HexvibInputError(f"a range needs a whole number of points >= 1, got {count:g}")
+    require_memory(count, 8, "points of one sweep axis", HexvibInputError)
     return np.linspace(low, high, int(count)) * scale
 
 
@@ -313,16 +352,17 @@ def _run_sweep(args: argparse.Namespace) -> int:
     geometry = inputs.geometry
     masses = np.asarray(args.mass if args.mass else geometry.payload_mass_range, dtype=float)
     for mass in masses:
-        _check_mass(float(mass), geometry)
+        check_mass(float(mass), geometry)
     z_default = 0.5 * sum(geometry.stroke_z)
     deg = np.pi / 180.0
-    result = sweep_workspace(
-        geometry, inputs.pods,
-        x=_range(args.x, 0.0, _MM), y=_range(args.y, 0.0, _MM),
-        z=_range(args.z, z_default / _MM, _MM),
-        rx=_range(args.rx, 0.0, deg), ry=_range(args.ry, 0.0, deg), rz=_range(args.rz, 0.0, deg),
-        masses=masses, inertia=inputs.inertia_of, mass_form=args.mass_form,
-    )
+    axes = {"x": _range(args.x, 0.0, _MM), "y": _range(args.y, 0.0, _MM),
+            "z": _range(args.z, z_default / _MM, _MM), "rx": _range(args.rx, 0.0, deg),
+            "ry": _range(args.ry, 0.0, deg), "rz": _range(args.rz, 0.0, deg)}
+    n_points = float(np.prod([axis.size for axis in axes.values()], dtype=float))
+    require_memory(n_points * masses.size * len(inputs.pods), _BYTES_PER_POSE,
+                   "grid points (--x ... --rz, --mass, --pods)", HexvibInputError)
+    result = sweep_workspace(geometry, inputs.pods, **axes, masses=masses,
+                             inertia=inputs.inertia_of, mass_form=args.mass_form)
     summary = _sweep_summary(result)
     if args.output is not None:
         if args.output.suffix.lower() != ".csv":
@@ -359,10 +399,11 @@ def _sweep_summary(result: Any) -> dict[str, Any]:
 
 def _sweep_csv(result: Any) -> str:
     buffer = io.StringIO()
-    buffer.write(f"# hexvib sweep; status codes: {STATUS_CODES}\n")
+    buffer.write(f"# hexvib sweep; pod_table = index of the --pods table (0 = first); status "
+                 f"codes: {STATUS_CODES}\n")
     writer = csv.writer(buffer, lineterminator="\n")
-    header = ["pods", "mass [kg]", "x [mm]", "y [mm]", "z [mm]", "rx [deg]", "ry [deg]",
-              "rz [deg]", "status"]
+    header = ["pod_table [index]", "mass [kg]", "x [mm]", "y [mm]", "z [mm]", "rx [deg]",
+              "ry [deg]", "rz [deg]", "status"]
     header += [f"f_{r + 1} [Hz]" for r in range(6)] + [f"label_{r + 1}" for r in range(6)]
     header += [f"zeta_{r + 1} [1]" for r in range(6)]
     writer.writerow(header)
@@ -387,14 +428,17 @@ def _register_sweep(subparsers: Any) -> None:
                     "dropped.")
     for axis, unit in (("x", "mm"), ("y", "mm"), ("z", "mm"), ("rx", "deg"), ("ry", "deg"),
                        ("rz", "deg")):
-        parser.add_argument(f"--{axis}", nargs=3, type=float, metavar=("MIN", "MAX", "N"),
-                            help=f"{axis} range [{unit}] with N points (default "
-                                 f"{'mid-stroke' if axis == 'z' else '0'})")
-    parser.add_argument("--mass", type=float, nargs="+", metavar="KG",
-                        help="moving masses [kg] (default the geometry's payload range ends)")
+        parser.add_argument(f"--{axis}", nargs=3, type=real(), metavar=("MIN", "MAX", "N"),
+                            help=f"{axis} range [{unit}] with N points, N a whole number >= 1 "
+                                 f"(default: {'mid-stroke' if axis == 'z' else '0'} only)")
+    parser.add_argument("--mass", type=MASS_KG, nargs="+", metavar="KG",
+                        help="moving masses [kg], within the geometry's payload range (default: "
+                             "both ends of that range)")
     add_model_arguments(parser, single_pose=False)
     parser.add_argument("--output", type=Path, metavar="FILE.csv",
-                        help="write every grid point as a CSV row")
+                        help="write every grid point as a CSV row: pod_table [index] = which "
+                             "--pods table (0 = the first), then mass, pose, status code, "
+                             "f_1..f_6 [Hz], labels and zeta_1..zeta_6 (default: summary only)")
     parser.set_defaults(func=_run_sweep)
 
 
@@ -436,8 +480,9 @@ def _register_run(subparsers: Any) -> None:
         "run", help="main job: identify the pod tests, then the full platform study and reports")
     parser.add_argument("manifest", nargs="?", type=Path, metavar="MANIFEST",
                         help="campaign manifest (default: the bundled pod campaign)")
-    parser.add_argument("--output", type=Path, default=Path("reports"), metavar="DIR",
-                        help="reports go to DIR/<campaign>/ (default: reports)")
+    parser.add_argument("--output", type=output_folder, default=Path("reports"), metavar="DIR",
+                        help="reports go to DIR/<campaign>/, built aside and swapped in whole "
+                             "(default: reports)")
     parser.add_argument("--fast", action="store_true",
                         help="coarser spindle-speed grid (25 rpm; resonance speeds are still "
                              "added) for a quick look")
@@ -455,8 +500,13 @@ COMMANDS: list[tuple[str, Callable[[Any], None]]] = [
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``hexvib`` argument parser with every subcommand of :data:`COMMANDS`."""
-    parser = argparse.ArgumentParser(
-        prog="hexvib", description="Vibration of a hexapod machine-tool table on six pods.")
+    parser = CliParser(
+        prog="hexvib",
+        description="Vibration of a hexapod machine-tool table on six pods.\nPoses in mm and "
+                    "degrees, masses in kg, loads in N and N m, frequencies in Hz, spindle "
+                    "speeds in rpm; SI in the files. Exit codes: 0 success, 1 a campaign ran "
+                    "only in part, 2 bad input (one line on stderr).")
+    parser.add_argument("--version", action="version", version=f"hexvib {__version__}")
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for _, register in COMMANDS:
         register(subparsers)
@@ -466,12 +516,16 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (2 on a hexvib / modalid error)."""
     args = build_parser().parse_args(argv)
-    try:
-        return int(args.func(args))
-    except (HexvibError, ModalidError) as err:
-        message = " ".join(str(err).split())
-        print(f"hexvib: error: {message}", file=sys.stderr)
-        return 2
+    with one_line_warnings("hexvib"):
+        try:
+            return int(args.func(args))
+        except (HexvibError, ModalidError) as err:
+            message = " ".join(str(err).split())
+        except OSError as err:
+            name = f"{err.filename}: " if err.filename else ""
+            message = " ".join(f"{name}{err.strerror or err}".split())
+    print(f"hexvib: error: {message}", file=sys.stderr)
+    return 2
 
 
 if __name__ == "__main__":

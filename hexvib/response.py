@@ -278,6 +278,9 @@ def response_to_load(
     moment = np.asarray(moment_p, dtype=np.complex128)
     if force.shape != (3,) or moment.shape != (3,):
         raise HexvibInputError("force_p and moment_p must have 3 components each")
+    if not (np.all(np.isfinite(force)) and np.all(np.isfinite(moment))):
+        raise HexvibInputError(f"force_p {force.tolist()} N and moment_p {moment.tolist()} N m "
+                               "must be finite")
     point = _vector3(point_p, "point_p")
     if isinstance(frf_or_model, PlatformModel):
         _single(frf_or_model)

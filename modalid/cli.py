@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -18,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from modalid import __version__
-from modalid.errors import InputFileError, ModalidError
+from modalid._cliargs import CliParser, integer, one_line_warnings, output_folder, real
+from modalid.errors import CommandLineError, InputFileError, ModalidError
 from modalid.units import Quantity
 
 __all__ = ["main"]
@@ -142,10 +142,12 @@ Command = Callable[[argparse.Namespace], int]
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = CliParser(
         prog="modalid",
         description="Experimental modal analysis: records -> FRFs -> modal parameters -> "
-        "pod stiffness table.",
+        "pod stiffness table.\nFrequencies in Hz, pod lengths in mm on the command line, SI "
+        "in the files. Exit codes: 0 success, 1 a campaign ran only in part, 2 bad input "
+        "(one line on stderr).",
     )
     parser.add_argument("--version", action="version", version=f"modalid {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -165,17 +167,11 @@ def _parser() -> argparse.ArgumentParser:
 _REGISTRY: list[Callable[[Any], None]] = []
 
 
-def _show_warning(message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
-    print(f"modalid: warning: {message}", file=sys.stderr)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``modalid`` command line; returns the exit code."""
     parser = _parser()
     args = parser.parse_args(argv)
-    with warnings.catch_warnings():
-        warnings.simplefilter("always")
-        warnings.showwarning = _show_warning
+    with one_line_warnings("modalid"):
         return _run(args)
 
 
@@ -186,9 +182,14 @@ def _run(args: argparse.Namespace) -> int:
         print(f"modalid: error: {err}", file=sys.stderr)
         return EXIT_ERROR
     except OSError as err:
-        print(f"modalid: error: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
+        print(f"modalid: error: {_os_error(err)}", file=sys.stderr)
         return EXIT_ERROR
 
+
+def _os_error(err: OSError) -> str:
+    """``file: reason`` of an operating-system error (permission, folder, disk full)."""
+    name = f"{err.filename}: " if err.filename else ""
+    return " ".join(f"{name}{err.strerror or err}".split())
 
 
 # -- frf ------------------------------------------------------------------------------------
@@ -232,6 +233,11 @@ def _cmd_frf(args: argparse.Namespace) -> int:
     paths = [Path(p) for p in args.records]
     records = [read_record(p) for p in paths]
     first = records[0]
+    for path, record in zip(paths, records, strict=True):
+        if args.df is not None and round(record.fs / args.df) < 2:
+            raise CommandLineError(
+                f"--df {args.df:g} Hz: {path} has fs {record.fs:g} Hz, so a segment of at "
+                f"least 2 samples needs df <= {record.fs / 1.5:g} Hz")
     inputs = args.force or list(first.channels_of(Quantity.FORCE, Quantity.MOMENT))
     outputs = args.response or [ch.name for ch in first.channels if ch.quantity.is_motion]
     options = {"window": args.window, "nperseg": args.nperseg, "df": args.df,
@@ -263,26 +269,58 @@ def _register_frf(sub: Any) -> None:
     frf.add_argument("records", nargs="+", metavar="RECORD",
                      help="one or more records of the same test; several are averaged")
     frf.add_argument("--output", "-o", required=True, metavar="FILE",
-                     help="FRF file to write: .uff (UFF 58) or .csv")
+                     help="FRF file to write: .uff / .unv / .58 (UFF 58) or .csv; never an "
+                          "input")
     frf.add_argument("--force", action="append", metavar="CHANNEL",
-                     help="input channel (repeat for MIMO; default: every force channel)")
+                     help="input channel (repeat for MIMO; default: every force / moment "
+                          "channel)")
     frf.add_argument("--response", action="append", metavar="CHANNEL",
                      help="output channel (repeat; default: every motion channel)")
-    frf.add_argument("--estimator", choices=("H1", "H2", "Hv"), default="H1")
+    frf.add_argument("--estimator", choices=("H1", "H2", "Hv"), default="H1",
+                     help="FRF estimator:\n"
+                          "H1 = Gfx / Gff, unbiased by noise on the response (the usual case)\n"
+                          "H2 = Gxx / Gxf, unbiased by noise on the force (force drop-outs at "
+                          "resonance)\n"
+                          "Hv = total least squares, between H1 and H2 when both are noisy")
     resolution = frf.add_mutually_exclusive_group()
-    resolution.add_argument("--df", type=float, metavar="HZ", help="frequency resolution [Hz]")
-    resolution.add_argument("--nperseg", type=int, metavar="N", help="segment length [samples]")
+    resolution.add_argument("--df", type=real(low=0.0, low_open=True, unit="Hz"), metavar="HZ",
+                            help="frequency resolution [Hz] (default: the largest power-of-two "
+                                 "segment not above fs nor 1/8 of the record, so lines <= 1 Hz "
+                                 "apart)")
+    resolution.add_argument("--nperseg", type=integer(low=2), metavar="N",
+                            help="segment length [samples], instead of --df (df = fs / N)")
     frf.add_argument("--window", choices=("hann", "rect", "force-exponential"), default="hann",
-                     help="hann (random), rect (periodic random, whole periods), "
-                          "force-exponential (impact)")
-    frf.add_argument("--overlap", type=float, default=None,
-                     help="segment overlap fraction (default 0.5 for hann, else 0)")
-    frf.add_argument("--averages", type=int, default=None, metavar="N",
-                     help="average at most N segments")
+                     help="segment window:\n"
+                          "hann = random excitation, 50 %% overlap\n"
+                          "rect = periodic random with segments of whole periods (no leakage, "
+                          "no overlap)\n"
+                          "force-exponential = impact tests (no overlap); the decay is "
+                          "recorded and removed by every fit")
+    frf.add_argument("--overlap", type=real(low=0.0, high=1.0, high_open=True), default=None,
+                     metavar="FRACTION",
+                     help="segment overlap, a fraction in [0, 1) (default: 0.5 for hann, "
+                          "else 0)")
+    frf.add_argument("--averages", type=integer(low=1), default=None, metavar="N",
+                     help="average at most N segments [1] (default: every segment of the "
+                          "record)")
     frf.set_defaults(func=_cmd_frf)
 
 
 # -- fit ------------------------------------------------------------------------------------
+_METHODS = {
+    "sdof": "least-squares rational fraction of one mode plus residual terms, in the FRF's own "
+            "form, with standard deviations (the default; the most accurate single-mode fit)",
+    "circle": "Kennedy-Pancu circle fit of the mobility's Nyquist plot",
+    "halfpower": "half-power bandwidth of the mobility peak (quick, needs lines across the "
+                 "peak)",
+    "peak": "peak amplitude: a quadratic through 1/|H|^2 at the top of the receptance peak",
+    "lscf": "least-squares complex frequency poles over model orders, stable poles kept, "
+            "every mode of the band, no frequencies given",
+    "plscf": "poly-reference LSCF: as lscf with participation vectors, for several inputs",
+}
+_MAX_ORDER = 400  # LSCF model orders: far above any band's modes; larger is a typing slip
+
+
 def _cmd_fit(args: argparse.Namespace) -> int:
     from modalid.identify import fit_mdof, fit_mode
     from modalid.io.read import read_frf
@@ -290,8 +328,13 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     from modalid.stiffness import pod_stiffness
 
     path = Path(args.frf)
-    frf = read_frf(path)
     band = (args.band[0], args.band[1])
+    if not band[0] < band[1]:
+        raise CommandLineError(f"--band {band[0]:g} {band[1]:g}: need FMIN < FMAX [Hz]")
+    if args.orders[0] > args.orders[1]:
+        raise CommandLineError(
+            f"--orders {args.orders[0]} {args.orders[1]}: need MIN <= MAX")
+    frf = read_frf(path)
     if args.method in ("lscf", "plscf"):
         orders = tuple(range(args.orders[0], args.orders[1] + 1, 2 if args.orders[0] % 2 == 0
                              else 1))
@@ -331,15 +374,24 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 def _register_fit(sub: Any) -> None:
     fit = sub.add_parser("fit", help="identify modes in a band of an FRF file")
     fit.add_argument("frf", metavar="FRF_FILE", help="UFF 58 or CSV FRF file")
-    fit.add_argument("--band", nargs=2, type=float, required=True, metavar=("FMIN", "FMAX"),
-                     help="band [Hz]")
-    fit.add_argument("--method", default="sdof",
-                     choices=("sdof", "circle", "halfpower", "peak", "lscf", "plscf"))
-    fit.add_argument("--orders", nargs=2, type=int, default=(2, 40), metavar=("MIN", "MAX"),
-                     help="model orders of the LSCF stabilization chart")
-    fit.add_argument("--output-channel", metavar="NAME", help="FRF output to fit (SDOF)")
-    fit.add_argument("--input-channel", metavar="NAME", help="FRF input to fit (SDOF)")
-    fit.add_argument("--output", "-o", metavar="modes.json", help="write the modes as JSON")
+    fit.add_argument("--band", nargs=2, type=real(low=0.0, unit="Hz"), required=True,
+                     metavar=("FMIN", "FMAX"),
+                     help="frequency band [Hz], 0 <= FMIN < FMAX: one mode for the single-mode "
+                          "methods, any number for lscf / plscf")
+    fit.add_argument("--method", default="sdof", choices=_METHODS,
+                     help="fit method:\n" + "\n".join(f"{name} = {text}"
+                                                      for name, text in _METHODS.items()))
+    fit.add_argument("--orders", nargs=2, type=integer(low=1, high=_MAX_ORDER), default=(2, 40),
+                     metavar=("MIN", "MAX"),
+                     help="model orders [1] of the lscf / plscf stabilization chart, "
+                          f"1 <= MIN <= MAX <= {_MAX_ORDER}; even MIN steps by 2, odd MIN by 1")
+    fit.add_argument("--output-channel", metavar="NAME",
+                     help="FRF output to fit (default: the only one; required when the FRF "
+                          "has several)")
+    fit.add_argument("--input-channel", metavar="NAME",
+                     help="FRF input to fit (default: the only one)")
+    fit.add_argument("--output", "-o", metavar="modes.json",
+                     help="write the modes as JSON, with units (default: print only)")
     fit.set_defaults(func=_cmd_fit)
 
 
@@ -397,8 +449,9 @@ def _register_identify(sub: Any) -> None:
     identify = sub.add_parser(
         "identify", help="run a pod test campaign: FRFs, fits, stiffness, pod table, report")
     identify.add_argument("manifest", metavar="MANIFEST", help="campaign manifest (TOML)")
-    identify.add_argument("--output", "-o", required=True, metavar="DIR",
-                          help="output folder (replaced whole when the run completes)")
+    identify.add_argument("--output", "-o", required=True, metavar="DIR", type=output_folder,
+                          help="output folder, built aside and swapped in whole when the run "
+                               "completes (an existing file there is refused)")
     identify.add_argument("--no-report", action="store_true", help="skip the HTML report")
     identify.set_defaults(func=_cmd_identify)
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 __all__ = [
     "ChannelError",
     "ClippedChannelWarning",
+    "CommandLineError",
     "ExtrapolationError",
     "FitError",
     "InputFileError",
@@ -108,3 +109,7 @@ class LowCoherenceWarning(ModalidWarning):
 
 class ClippedChannelWarning(ModalidWarning):
     """A channel shows flat tops at its extreme values (clipping) and is used anyway."""
+
+
+class CommandLineError(ModalidError, ValueError):
+    """A command-line argument is not usable (names the option and the value)."""
