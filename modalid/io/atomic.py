@@ -1,26 +1,50 @@
-"""Atomic output files that never overwrite an input.
+"""Atomic output files and folders that never overwrite an input.
 
 Every writer of :mod:`modalid` writes to a temporary file in the folder of the target and
 renames it over the target with :func:`os.replace` only once the content is complete, so a
 crash or an error leaves either the old file or the new one, never half a file. A target that
 is one of the inputs of the computation (same resolved path, or the same file through a hard
 link) is refused with :class:`~modalid.errors.OutputPathError` before anything is written.
+
+Whole output folders (:func:`atomic_directory`) are built in a hidden sibling and swapped in.
+On Linux the swap is one ``renameat2(RENAME_EXCHANGE)`` system call (through ``ctypes``, glibc
+2.28 or later): the old folder and the new one trade names atomically, so the output folder
+exists, holding either the old or the new content, at every instant, a SIGKILL included.
+Where that call is missing (other systems, old C libraries, file systems that refuse it) the
+swap is two renames, the old folder aside and then the new one in; a kill between them leaves
+the old folder under its hidden name, and the next write of the same output renames it back
+before anything else (so a reader may meet a moment without the folder, never a lost one).
+
+Temporaries are named ``.<name>.<pid>.<12 hex>.tmp`` (being written) and ``.<name>.<pid>.<12
+hex>.old`` (the previous folder, being removed), beside ``<name>``. A run killed part-way
+leaves them behind; the next write of the same output removes those of its own naming whose
+process ``<pid>`` is no longer running (a live process's are never touched). Two machines
+sharing a folder through a network file system may see each other's process ids as dead:
+do not write one output from two machines at once.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import errno
 import os
+import re
 import secrets
 import shutil
-import tempfile
+import sys
 from collections.abc import Callable, Iterable, Iterator
+from functools import cache
 from pathlib import Path
 
 from modalid.errors import OutputPathError
 
 __all__ = ["atomic_directory", "atomic_output", "atomic_write", "atomic_write_bytes",
-           "atomic_write_text", "check_output_path"]
+           "atomic_write_text", "check_output_path", "clean_stale_temporaries"]
+
+_AT_FDCWD = -100  # renameat2: paths relative to the working folder
+_RENAME_EXCHANGE = 2  # renameat2 flag: swap the two names atomically
+_TOKEN_HEX = 12
 
 
 def check_output_path(path: str | Path, inputs: Iterable[str | Path] = ()) -> Path:
@@ -55,10 +79,16 @@ def check_output_path(path: str | Path, inputs: Iterable[str | Path] = ()) -> Pa
     return target
 
 
+def _temporary_name(target: Path, kind: str) -> Path:
+    """``.<name>.<pid>.<12 hex>.<kind>`` beside ``target``."""
+    token = secrets.token_hex(_TOKEN_HEX // 2)
+    return target.with_name(f".{target.name}.{os.getpid()}.{token}.{kind}")
+
+
 def _new_temporary(target: Path) -> Path:
     """An empty, new file beside ``target`` (mode 0666 less the umask)."""
     while True:
-        candidate = target.with_name(f".{target.name}.{secrets.token_hex(6)}.tmp")
+        candidate = _temporary_name(target, "tmp")
         try:
             fd = os.open(candidate, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         except FileExistsError:
@@ -67,6 +97,74 @@ def _new_temporary(target: Path) -> Path:
             raise OutputPathError(f"{target}: cannot create a file in its folder: {err}") from err
         os.close(fd)
         return candidate
+
+
+def _is_running(pid: int) -> bool:
+    """Whether process ``pid`` exists (a process of another user counts as running)."""
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    except OSError:  # no such call (Windows without the process): keep its files
+        return True
+    return True
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        path.unlink(missing_ok=True)
+
+
+def clean_stale_temporaries(path: str | Path) -> list[Path]:
+    """Remove temporaries of ``path`` left by killed runs; restore a folder left aside.
+
+    Only names of this module's scheme (``.<name>.<pid>.<12 hex>.tmp`` / ``.old``, and the
+    ``.<name>.<pid>.old`` of earlier versions) are considered, and only those whose process is
+    no longer running. When ``path`` itself is missing and a stale ``.old`` folder is there (a
+    two-rename swap killed between its renames), the newest such folder is renamed back to
+    ``path`` first.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output file or folder whose temporaries to clean.
+
+    Returns
+    -------
+    list of Path
+        The temporaries removed (or restored).
+    """
+    target = Path(path)
+    pattern = re.compile(rf"\.{re.escape(target.name)}\.(\d+)(?:\.[0-9a-f]{{{_TOKEN_HEX}}})?"
+                         r"\.(tmp|old)$")
+    try:
+        entries = [entry for entry in os.scandir(target.parent)
+                   if entry.name.startswith(f".{target.name}.")]
+    except OSError:
+        return []
+    stale = []
+    for entry in entries:
+        match = pattern.fullmatch(entry.name)
+        if match and not _is_running(int(match.group(1))):
+            stale.append((match.group(2), Path(entry.path)))
+    handled = []
+    olds = sorted((p for kind, p in stale if kind == "old" and p.is_dir()),
+                  key=lambda p: p.stat().st_mtime)
+    if olds and not os.path.lexists(target):
+        with contextlib.suppress(OSError):
+            os.rename(olds[-1], target)
+            handled.append(olds[-1])
+    for _, leftover in stale:
+        if leftover not in handled:
+            _remove(leftover)
+            handled.append(leftover)
+    return handled
 
 
 @contextlib.contextmanager
@@ -97,6 +195,7 @@ def atomic_output(path: str | Path, *, inputs: Iterable[str | Path] = ()) -> Ite
     'done'
     """
     target = check_output_path(path, inputs)
+    clean_stale_temporaries(target)
     temporary = _new_temporary(target)
     try:
         yield temporary
@@ -164,39 +263,94 @@ def atomic_write_bytes(
     return atomic_write(path, lambda temporary: temporary.write_bytes(data), inputs=inputs)
 
 
-@contextlib.contextmanager
-def atomic_directory(path: str | Path, *, inputs: Iterable[str | Path] = ()) -> Iterator[Path]:
-    """Build a whole output folder in a temporary sibling, then swap it into place.
+@cache
+def _renameat2() -> Callable[..., int] | None:
+    """The C library's ``renameat2``, or None where there is none."""
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        function = ctypes.CDLL(None, use_errno=True).renameat2
+    except (AttributeError, OSError):
+        return None
+    function.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                         ctypes.c_uint]
+    function.restype = ctypes.c_int
+    return function  # type: ignore[no-any-return]
 
-    Yields the temporary folder; on normal exit an existing ``path`` is moved aside, the new
-    folder renamed to ``path`` and the old one removed. On an exception the temporary folder is
-    removed and ``path`` is left as it was, so a report folder is never half-written.
 
-    Raises
-    ------
-    OutputPathError
-        If ``path`` is, or holds, one of ``inputs``.
-    """
-    target = Path(path).resolve()
+def _exchange(first: Path, second: Path) -> bool:
+    """Swap the names of two existing folders atomically; False where the system cannot."""
+    function = _renameat2()
+    if function is None:
+        return False
+    if function(_AT_FDCWD, os.fsencode(first), _AT_FDCWD, os.fsencode(second),
+                _RENAME_EXCHANGE) == 0:
+        return True
+    code = ctypes.get_errno()
+    if code in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP):
+        return False
+    raise OSError(code, os.strerror(code), str(first), None, str(second))
+
+
+def _swap_in(temporary: Path, target: Path) -> None:
+    """Put the finished folder ``temporary`` at ``target``; remove the folder it replaces."""
+    if not os.path.lexists(target):
+        os.rename(temporary, target)
+        return
+    if _exchange(temporary, target):
+        old = temporary.with_suffix(".old")
+        os.rename(temporary, old)  # ``temporary`` now holds the previous folder
+    else:
+        old = temporary.with_suffix(".old")
+        os.rename(target, old)
+        os.rename(temporary, target)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def _check_folder_target(target: Path, inputs: Iterable[str | Path]) -> None:
     for item in inputs:
         resolved = Path(item).resolve()
         if resolved == target or target in resolved.parents:
             raise OutputPathError(f"{target}: output folder would replace the input {resolved}")
+    for candidate in (target, *target.parents):
+        if os.path.lexists(candidate) and not candidate.is_dir():
+            where = "is" if candidate == target else f"lies under {candidate}, which is"
+            raise OutputPathError(
+                f"{target}: output folder {where} a file; refusing to replace it")
+        if candidate.is_dir():
+            break
+
+
+@contextlib.contextmanager
+def atomic_directory(path: str | Path, *, inputs: Iterable[str | Path] = ()) -> Iterator[Path]:
+    """Build a whole output folder in a temporary sibling, then swap it into place.
+
+    Yields the temporary folder (``.<name>.<pid>.<hex>.tmp``, mode 0777 less the umask); on
+    normal exit it takes the place of ``path`` atomically (see the module docstring) and the
+    folder it replaces is removed. On an exception the temporary folder is removed and
+    ``path`` is left as it was, so a report folder is never half-written. Temporaries of
+    earlier, killed runs are cleaned first (:func:`clean_stale_temporaries`).
+
+    Raises
+    ------
+    OutputPathError
+        If ``path`` is, or holds, one of ``inputs``, or ``path`` or a folder above it is a
+        file (nothing is moved then).
+    """
+    target = Path(path).resolve()
+    _check_folder_target(target, inputs)
     target.parent.mkdir(parents=True, exist_ok=True)
-    temporary = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp",
-                                      dir=target.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(temporary, 0o777 & ~umask)  # mkdtemp makes it private; the result is not
+    clean_stale_temporaries(target)
+    while True:
+        temporary = _temporary_name(target, "tmp")
+        try:
+            os.mkdir(temporary)
+            break
+        except FileExistsError:
+            continue
     try:
         yield temporary
     except BaseException:
         shutil.rmtree(temporary, ignore_errors=True)
         raise
-    old = None
-    if target.exists():
-        old = target.with_name(f".{target.name}.{os.getpid()}.old")
-        os.replace(target, old)
-    os.replace(temporary, target)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+    _swap_in(temporary, target)
