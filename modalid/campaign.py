@@ -1,8 +1,9 @@
 """A pod test campaign: records -> FRFs -> fits -> stiffness for every test -> pod table.
 
 Each test of a :class:`~modalid.manifest.Manifest` is run on its own: a test that fails
-(missing file or channel, dead channel, no peak in its band, ...) is kept in the result with
-its error, and the others go on. The pod table is built from the tests that succeeded.
+(a malformed entry of its own in the manifest, missing file or channel, dead channel, no peak
+in its band, ...) is kept in the result with its error, and the others go on. The pod table is
+built from the tests that succeeded.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from modalid.manifest import Manifest, TestSpec
 from modalid.podtable import PodTable
 from modalid.quality import RecordQuality, assess_quality, require_usable
 from modalid.records import Record
+from modalid.spectral import ForceExponentialWindow
 from modalid.stiffness import PodStiffness, pod_stiffness
 
 __all__ = ["CampaignResult", "TestResult", "run_campaign", "run_test"]
@@ -129,12 +131,15 @@ class CampaignResult:
 
 def _estimate(record: Record, spec: TestSpec) -> FRF:
     settings = spec.settings
+    window = settings.get("window", "hann")
+    if "exp_decay" in settings:  # the manifest allows it with the force-exponential window only
+        window = ForceExponentialWindow(decay_rate=settings["exp_decay"])
     return estimate_frf(
         record,
         inputs=[settings["force"]],
         outputs=[settings["response"]],
         estimator=settings.get("estimator", "H1"),
-        window=settings.get("window", "hann"),
+        window=window,
         df=settings.get("df"),
         nperseg=settings.get("nperseg"),
         overlap=settings.get("overlap"),
@@ -159,7 +164,14 @@ def _fit(frf: FRF, spec: TestSpec) -> tuple[ModeEstimate, ModalFit | None]:
 
 
 def run_test(spec: TestSpec) -> TestResult:
-    """Run one test; any :class:`~modalid.errors.ModalidError` is kept as its ``error``."""
+    """Run one test; any :class:`~modalid.errors.ModalidError` is kept as its ``error``.
+
+    A test whose manifest entry is malformed (``spec.error``) is not run: its result carries
+    that reason.
+    """
+    if spec.error is not None:
+        logger.warning("test %s failed: %s", spec.id, spec.error)
+        return TestResult(spec, error=spec.error)
     record = quality = frf = mode = fit = None
     try:
         record = read_record(spec.record)

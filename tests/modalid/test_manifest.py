@@ -43,11 +43,8 @@ def test_manifest_defaults_and_overrides(tmp_path):
     [
         (lambda t: t.replace('band = [2000, 3000]', 'band = [3000, 2000]'), "band must be"),
         (lambda t: t.replace('id = "open"', 'id = "closed"'), "'closed': id used twice"),
-        (lambda t: t.replace('pod_length = 0.9689', 'pod_lenght = 0.9689'), "pod_lenght"),
-        (lambda t: t.replace('response = "acc"', ''), "'response' is not given"),
-        (lambda t: t + "\n[[test]]\nid = 'x'\n", "'x': no 'record'"),
         (lambda t: t.replace("[campaign]", "[campaign"), "not a valid TOML"),
-        (lambda t: t.replace("df = 2", "df = 'two'"), "df must be a float"),
+        (lambda t: t.replace("df = 2", "df = 'two'"), r"\[defaults\]: df must be a number"),
     ],
 )
 def test_manifest_errors_name_the_test(tmp_path, edit, match):
