@@ -189,7 +189,7 @@ def _options(parser):
 def test_every_option_described_and_every_number_checked():
     for command, action in _options(cli._parser()):
         assert action.help, f"{command} {action.option_strings} has no help"
-        assert action.type not in (int, float), (
+        assert action.type not in (int, float) or action.choices is not None, (
             f"{command} {action.option_strings}: a plain {action.type.__name__} accepts "
             "NaN / out-of-range values")
 
