@@ -37,7 +37,7 @@ from hexvib.machining import (
 from hexvib.milling import TI6AL4V_BUDAK_1996, MillingCondition, paper_condition
 from hexvib.model import DOFS
 from hexvib.pose import Pose
-from modalid._cliargs import output_folder, real, require_memory
+from modalid._cliargs import integer, output_folder, real, require_memory
 from modalid.io.atomic import atomic_output, atomic_write_text
 
 __all__ = ["add_milling_parsers"]
@@ -83,14 +83,23 @@ def _configurations(args: argparse.Namespace) -> list[TableConfiguration]:
                                    Pose.from_mm_deg(*args.pose), mass)]
     if args.mass is not None:
         raise MillingInputError("--mass goes with --pose; --config takes Table 2's mass")
+    _check_configurations([args.config])
     return [PAPER_CONFIGURATIONS[args.config - 1]]
+
+
+def _check_configurations(numbers: list[int]) -> None:
+    bad = [n for n in numbers if n not in range(1, 7)]
+    if bad:
+        raise MillingInputError(f"--config must be 1..6 (Table 2), got "
+                                f"{' '.join(map(str, bad))}")
 
 
 def _check_speeds(rpm: tuple[float, float, float], n_cases: int) -> None:
     """Refuse a spindle-speed grid that cannot fit in memory (before it is made)."""
     start, stop, step = rpm
     if stop < start:
-        raise MillingInputError(f"--rpm {start:g} {stop:g} {step:g}: need FROM <= TO")
+        raise MillingInputError(f"--rpm {start:g} {stop:g} {step:g}: the range is empty, need "
+                                "FROM <= TO")
     require_memory((stop - start) / step + 1, _BYTES_PER_SPEED * n_cases,
                    f"spindle speeds (--rpm {start:g} {stop:g} {step:g})", MillingInputError)
 
@@ -290,6 +299,7 @@ def _run_map(args: argparse.Namespace) -> int:
     elif args.masses:
         raise MillingInputError("--masses needs --heights (Table 2 fixes the masses)")
     else:
+        _check_configurations(args.config or [])
         configurations = [PAPER_CONFIGURATIONS[n - 1] for n in (args.config or range(1, 7))]
     _check_speeds(args.rpm, len(configurations) * len(operations))
     dynamics, inputs = _dynamics(args, configurations)
@@ -410,7 +420,7 @@ def add_milling_parsers(subparsers: Any) -> None:
     where.add_argument("--pose", nargs=6, type=real(),
                        metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
                        help="platform centre [mm] and angles [deg] (needs --mass)")
-    where.add_argument("--config", type=int, choices=range(1, 7), metavar="1..6",
+    where.add_argument("--config", type=integer(), metavar="1..6",
                        help="a Table 2 configuration, centre at X = Y = 0, no rotation:\n"
                             + _CONFIGURATIONS_HELP)
     milling.add_argument("--mass", type=MASS_KG, metavar="KG",
@@ -427,7 +437,7 @@ def add_milling_parsers(subparsers: Any) -> None:
         description="Sweeps over spindle speed for Table 2's configurations (or a height x "
                     "mass grid) and the four cuts; writes Table 5 / 6 analogues, the safe "
                     "spindle-speed bands for an amplitude limit and figures.")
-    maps.add_argument("--config", type=int, nargs="+", choices=range(1, 7), metavar="N",
+    maps.add_argument("--config", type=integer(), nargs="+", metavar="N",
                       help="Table 2 configurations (default: all six):\n" + _CONFIGURATIONS_HELP)
     maps.add_argument("--heights", type=real(), nargs="+", metavar="MM",
                       help="platform heights Z [mm] instead of Table 2 (X = Y = 0, no rotation)")
