@@ -355,14 +355,14 @@ def _run_sweep(args: argparse.Namespace) -> int:
         check_mass(float(mass), geometry)
     z_default = 0.5 * sum(geometry.stroke_z)
     deg = np.pi / 180.0
-    axes = {"x": _range(args.x, 0.0, _MM), "y": _range(args.y, 0.0, _MM),
-            "z": _range(args.z, z_default / _MM, _MM), "rx": _range(args.rx, 0.0, deg),
-            "ry": _range(args.ry, 0.0, deg), "rz": _range(args.rz, 0.0, deg)}
-    n_points = float(np.prod([axis.size for axis in axes.values()], dtype=float))
+    x, y = _range(args.x, 0.0, _MM), _range(args.y, 0.0, _MM)
+    z = _range(args.z, z_default / _MM, _MM)
+    rx, ry, rz = (_range(values, 0.0, deg) for values in (args.rx, args.ry, args.rz))
+    n_points = float(np.prod([axis.size for axis in (x, y, z, rx, ry, rz)], dtype=float))
     require_memory(n_points * masses.size * len(inputs.pods), _BYTES_PER_POSE,
                    "grid points (--x ... --rz, --mass, --pods)", HexvibInputError)
-    result = sweep_workspace(geometry, inputs.pods, **axes, masses=masses,
-                             inertia=inputs.inertia_of, mass_form=args.mass_form)
+    result = sweep_workspace(geometry, inputs.pods, x=x, y=y, z=z, rx=rx, ry=ry, rz=rz,
+                             masses=masses, inertia=inputs.inertia_of, mass_form=args.mass_form)
     summary = _sweep_summary(result)
     if args.output is not None:
         if args.output.suffix.lower() != ".csv":
