@@ -48,8 +48,8 @@ from modalid.io.atomic import atomic_write_text
 from modalid.io.podtable import read_podtable_csv
 from modalid.podtable import PodTable
 
-__all__ = ["COMMANDS", "ModelInputs", "add_model_arguments", "build_parser", "check_mass",
-           "main", "model_inputs", "point_mm"]
+__all__ = ["COMMANDS", "MASS_KG", "ModelInputs", "add_model_arguments", "build_parser",
+           "check_mass", "main", "model_inputs", "point_mm"]
 
 _MM = 1e-3
 _MAX_POINT_MM = 1e4  # a load / tool point 10 m from {P} is a unit slip (mm), not the table

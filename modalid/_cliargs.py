@@ -131,7 +131,6 @@ def real(*, low: float | None = None, high: float | None = None, low_open: bool 
             raise argparse.ArgumentTypeError(f"must be {rule}, got {text!r}")
         return value
 
-    parse.__name__ = "number"  # argparse names the type in its own messages
     return parse
 
 
@@ -147,7 +146,6 @@ def integer(*, low: int | None = None, high: int | None = None) -> Callable[[str
             raise argparse.ArgumentTypeError(f"must be {rule}, got {text!r}")
         return value
 
-    parse.__name__ = "integer"
     return parse
 
 
