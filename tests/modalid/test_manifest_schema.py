@@ -146,3 +146,19 @@ def test_campaign_runs_the_other_tests_when_one_entry_is_bad(tmp_path):
     assert "pod_length_mm must be a number" in semi.error
     assert "overlap must be a fraction" in opened.error
     assert result.pod_table is not None and result.pod_table.n_rows == 1
+
+
+def test_exp_decay_sets_the_force_exponential_window(tmp_path):
+    shutil.copy(CAMPAIGN / "pod_closed.uff", tmp_path / "pod_closed.uff")
+    manifest = _write(tmp_path, BASE.split("[[test]]")[0] + '''
+[[test]]
+id = "closed"
+record = "pod_closed.uff"
+pod_length_mm = 760.2
+window = "force-exponential"
+exp_decay = 5.0
+nperseg = 8192
+''')
+    (test,) = run_campaign(read_manifest(manifest)).tests
+    assert test.frf is not None
+    assert test.frf.window_decay_rate == 5.0  # the manifest's rate reached the estimator
