@@ -75,14 +75,31 @@ class FitError(ModalidError, RuntimeError):
 
 
 class ExtrapolationError(ModalidError, ValueError):
-    """A value lies outside the range a table was measured over."""
+    """A value lies outside the range a table was measured over.
 
-    def __init__(self, value: float, valid_range: tuple[float, float], what: str) -> None:
+    Parameters
+    ----------
+    value : float
+        The value [SI].
+    valid_range : (float, float)
+        The measured range [SI].
+    what : str
+        What the value is, for example ``"pod length"``.
+    unit, scale : str, float
+        Unit and factor from SI of the message (for example ``"mm"``, ``1e3``).
+    hint : str
+        How to go on, ending the message.
+    """
+
+    def __init__(self, value: float, valid_range: tuple[float, float], what: str, *,
+                 unit: str = "", scale: float = 1.0,
+                 hint: str = "pass extrapolate=True to allow it") -> None:
         self.value = value
         self.valid_range = valid_range
+        suffix = f" {unit}" if unit else ""
         super().__init__(
-            f"{what} {value:g} is outside the tested range "
-            f"[{valid_range[0]:g}, {valid_range[1]:g}]; pass extrapolate=True to allow it"
+            f"{what} {value * scale:g}{suffix} is outside the tested range "
+            f"[{valid_range[0] * scale:g}, {valid_range[1] * scale:g}]{suffix}; {hint}"
         )
 
 

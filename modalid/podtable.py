@@ -9,11 +9,22 @@ Interpolation (documented choice, see README "Assumptions"):
     model ``1/K = a + b L``.
 ``"linear"``
     ``K_T`` piecewise linear in ``L``.
+``"constant"``
+    One tested length only: its ``K_T`` and ``C_T`` hold at every pod length (the command
+    line's ``--constant-pods``, :meth:`PodTable.as_constant`). A one-row table under the two
+    laws above has no slope and is usable at its own length only.
 
-``C_T`` is piecewise linear in ``L`` under both choices: the identified equivalent damping
-follows from a modal damping ratio and has no series law of its own.
-A length outside the tested range raises :class:`~modalid.errors.ExtrapolationError` unless
-``extrapolate=True``, which extends the end segments.
+``C_T`` is piecewise linear in ``L`` under the first two choices: the identified equivalent
+damping follows from a modal damping ratio and has no series law of its own.
+
+Extrapolation. A length outside the tested range raises
+:class:`~modalid.errors.ExtrapolationError` unless ``extrapolate=True`` (``--extrapolate``).
+Extrapolating continues the law of the nearest end segment: below the shortest tested length
+``L_0`` and above the longest ``L_{n-1}``, ``1 / K_T`` (``"compliance"``) or ``K_T``
+(``"linear"``) and ``C_T`` stay on the straight line through the two end rows, for example
+``1 / K_T(L) = 1 / K_0 + (L - L_0) (1 / K_1 - 1 / K_0) / (L_1 - L_0)`` below ``L_0``. A
+stiffness that line would make ``<= 0`` raises; a damping it would make negative is 0.
+:meth:`PodTable.outside` tells which lengths are extrapolated.
 """
 
 from __future__ import annotations
@@ -30,7 +41,7 @@ from modalid.errors import ExtrapolationError, PodTableError
 
 __all__ = ["PAPER_TABLE1", "Interpolation", "PodTable"]
 
-Interpolation = Literal["compliance", "linear"]
+Interpolation = Literal["compliance", "linear", "constant"]
 
 # Paper Table 1 with the pod lengths this project assigns to its situations [m]:
 # closed = minimum pod length, open = maximum, semi-open = mid-stroke (the paper gives none).
@@ -55,6 +66,55 @@ def _optional(values: ArrayLike | None, n: int, name: str) -> NDArray[np.float64
     return array
 
 
+_OPTIONAL_KEYS = ("f_n", "zeta", "f_n_std", "zeta_std", "k_t_std", "c_t_std")
+_LENGTH_TOL = 1e-12  # [m]: a length this close to a tested end is inside
+_AGREE_SIGMA = 3.0  # repeated rows at one length must agree within this many combined sigma
+
+
+def _merge_rows(group: Sequence[Mapping[str, Any]], rtol: float) -> Mapping[str, Any]:
+    """One row from the rows of ``group`` (one pod length); see :meth:`PodTable.from_rows`."""
+    if len(group) == 1:
+        return group[0]
+    length = float(group[0]["pod_length"])
+    names = ", ".join(f"'{r.get('label')}'" if r.get("label") else f"row {i + 1}"
+                      for i, r in enumerate(group))
+    where = f"rows {names} at pod length {length * 1e3:.2f} mm"
+    label = "+".join(dict.fromkeys(str(r["label"]) for r in group if r.get("label")))
+    if all(r.get(f"{key}_std") is not None for r in group for key in ("k_t", "c_t")):
+        merged: dict[str, Any] = {"pod_length": length, "label": label}
+        for key in ("k_t", "c_t", "f_n", "zeta"):
+            if any(r.get(key) is None for r in group):
+                continue
+            values = np.array([float(r[key]) for r in group])
+            if any(r.get(f"{key}_std") is None for r in group):
+                merged[key] = float(values.mean())
+                continue
+            stds = np.array([float(r[f"{key}_std"]) for r in group])
+            if key in ("k_t", "c_t"):
+                spread = np.abs(values[:, None] - values[None, :])
+                if np.any(spread > _AGREE_SIGMA * np.hypot(stds[:, None], stds[None, :])):
+                    raise PodTableError(
+                        f"{where} give conflicting {key}: "
+                        f"{', '.join(f'{v:.6g}' for v in values)} (beyond {_AGREE_SIGMA:g} "
+                        "standard deviations)")
+            weights = 1.0 / np.maximum(stds, np.finfo(float).tiny) ** 2
+            merged[key] = float(np.sum(weights * values) / np.sum(weights))
+            merged[f"{key}_std"] = float(1.0 / np.sqrt(np.sum(weights)))
+        return merged
+    first = group[0]
+    for row in group[1:]:
+        for key in ("k_t", "c_t", *_OPTIONAL_KEYS):
+            a, b = first.get(key), row.get(key)
+            if a is not None and b is not None and not np.isclose(
+                float(a), float(b), rtol=rtol, atol=0
+            ):
+                raise PodTableError(
+                    f"{where} give conflicting {key}: {float(a):.6g} and {float(b):.6g} "
+                    "(give k_t_std and c_t_std to merge repeated tests by inverse-variance "
+                    "means)")
+    return {**first, "label": label}
+
+
 @dataclass(frozen=True, slots=True)
 class PodTable:
     """Equivalent pod stiffness and damping measured at several pod lengths.
@@ -73,8 +133,8 @@ class PodTable:
         Standard deviations of the above, in the same units.
     labels : sequence of str, optional
         A label per row, for example ``"closed"``.
-    interpolation : {"compliance", "linear"}
-        How K_T is interpolated between rows (module docstring).
+    interpolation : {"compliance", "linear", "constant"}
+        How K_T is interpolated between rows (module docstring); ``"constant"`` needs one row.
     provenance : Mapping, optional
         Where the table came from (files and sha256, settings, versions).
     """
@@ -101,7 +161,8 @@ class PodTable:
             raise PodTableError(f"pod lengths must be finite and > 0 m, got {length.tolist()}")
         if n > 1 and not np.all(np.diff(length) > 0):
             raise PodTableError(
-                "pod lengths must be strictly increasing and unique; use PodTable.from_rows "
+                "pod lengths must be strictly increasing and unique, got "
+                f"{', '.join(f'{v * 1e3:.2f}' for v in length)} mm; use PodTable.from_rows "
                 "to sort and merge rows"
             )
         length.setflags(write=False)
@@ -123,9 +184,15 @@ class PodTable:
         if labels and len(labels) != n:
             raise PodTableError(f"{len(labels)} labels for {n} rows")
         object.__setattr__(self, "labels", labels)
-        if self.interpolation not in ("compliance", "linear"):
+        if self.interpolation not in ("compliance", "linear", "constant"):
             raise PodTableError(
-                f"unknown interpolation '{self.interpolation}' (use 'compliance' or 'linear')"
+                f"unknown interpolation '{self.interpolation}' (use 'compliance', 'linear' or "
+                "'constant')"
+            )
+        if self.interpolation == "constant" and n != 1:
+            raise PodTableError(
+                f"a constant pod table (--constant-pods) needs one row; this one has {n} "
+                f"({length[0] * 1e3:.2f}-{length[-1] * 1e3:.2f} mm): its K_T(L) is interpolated"
             )
         object.__setattr__(self, "provenance", MappingProxyType(dict(self.provenance)))
 
@@ -140,36 +207,39 @@ class PodTable:
     ) -> PodTable:
         """Build a table from rows with keys ``pod_length``, ``k_t``, ``c_t`` and optional ones.
 
-        Rows are sorted by pod length. Rows at the same length are merged when their values
-        agree within ``rtol``; conflicting values raise :class:`PodTableError` naming the length.
+        Rows are sorted by pod length (a table may list its rows in any order). Rows at the
+        same length (within 1 nm) are merged:
+
+        * when every one of them has ``k_t_std`` and ``c_t_std``: inverse-variance means of
+          ``k_t``, ``c_t`` (and of ``f_n``, ``zeta`` where those have standard deviations),
+          provided each pair of rows agrees within 3 combined standard deviations in ``k_t``
+          and ``c_t``; the merged row's label joins theirs with ``+``;
+        * otherwise their values must agree within ``rtol`` (a row written twice).
+
+        Raises
+        ------
+        PodTableError
+            No rows, or rows at one length that conflict (the message names the length in
+            mm, the labels and the values).
         """
         if not rows:
             raise PodTableError("no rows given")
-        keys = ("f_n", "zeta", "f_n_std", "zeta_std", "k_t_std", "c_t_std")
         order = sorted(range(len(rows)), key=lambda i: float(rows[i]["pod_length"]))
-        merged: list[Mapping[str, Any]] = []
+        groups: list[list[Mapping[str, Any]]] = []
         for i in order:
             row = rows[i]
-            if merged and np.isclose(float(row["pod_length"]), float(merged[-1]["pod_length"]),
-                                     rtol=0, atol=1e-9):
-                previous = merged[-1]
-                for key in ("k_t", "c_t", *keys):
-                    a, b = previous.get(key), row.get(key)
-                    if a is not None and b is not None and not np.isclose(
-                        float(a), float(b), rtol=rtol, atol=0
-                    ):
-                        raise PodTableError(
-                            f"two tests at pod length {float(row['pod_length']):g} m give "
-                            f"conflicting {key}: {float(a):g} and {float(b):g}"
-                        )
-                continue
-            merged.append(row)
+            if groups and abs(float(row["pod_length"])
+                              - float(groups[-1][0]["pod_length"])) <= 1e-9:
+                groups[-1].append(row)
+            else:
+                groups.append([row])
+        merged = [_merge_rows(group, rtol) for group in groups]
         columns: dict[str, Any] = {
             "pod_length": [float(r["pod_length"]) for r in merged],
             "k_t": [float(r["k_t"]) for r in merged],
             "c_t": [float(r["c_t"]) for r in merged],
         }
-        for key in keys:
+        for key in _OPTIONAL_KEYS:
             if all(r.get(key) is not None for r in merged):
                 columns[key] = [float(r[key]) for r in merged]
         labels = tuple(str(r.get("label", "")) for r in merged)
@@ -209,15 +279,59 @@ class PodTable:
         """Shortest and longest tested pod length [m]."""
         return float(self.pod_length[0]), float(self.pod_length[-1])
 
-    def _check(self, length: NDArray[np.float64], extrapolate: bool) -> None:
+    @property
+    def is_constant(self) -> bool:
+        """Whether the table's one row holds at every pod length (``"constant"``)."""
+        return self.interpolation == "constant"
+
+    @property
+    def range_text(self) -> str:
+        """The tested range for messages, for example ``"812.00-900.00 mm"``."""
         low, high = self.length_range
-        if extrapolate:
+        return f"{low * 1e3:.2f}-{high * 1e3:.2f} mm"
+
+    def as_constant(self) -> PodTable:
+        """This one-row table with ``"constant"`` interpolation (its K_T, C_T at every length).
+
+        Raises
+        ------
+        PodTableError
+            The table has more than one row.
+        """
+        return PodTable(
+            pod_length=self.pod_length, k_t=self.k_t, c_t=self.c_t, f_n=self.f_n,
+            zeta=self.zeta, f_n_std=self.f_n_std, zeta_std=self.zeta_std,
+            k_t_std=self.k_t_std, c_t_std=self.c_t_std, labels=self.labels,
+            interpolation="constant", provenance=self.provenance)
+
+    def outside(self, length: ArrayLike) -> NDArray[np.bool_]:
+        """Mask of the lengths [m] outside the tested range (extrapolated when evaluated).
+
+        A constant table's lengths other than its tested one are outside too: its values
+        hold there by assumption, not by test.
+        """
+        lengths = np.asarray(length, dtype=np.float64)
+        low, high = self.length_range
+        return np.asarray((lengths < low - _LENGTH_TOL) | (lengths > high + _LENGTH_TOL))
+
+    def _check(self, length: NDArray[np.float64], extrapolate: bool) -> None:
+        if self.is_constant:
             return
-        tol = 1e-12
-        outside = (length < low - tol) | (length > high + tol)
-        if np.any(outside):
-            value = float(length[outside].flat[0])
-            raise ExtrapolationError(value, (low, high), "pod length [m]")
+        outside = self.outside(length)
+        if not np.any(outside):
+            return
+        value = float(length[outside].flat[0])
+        if self.n_rows == 1:
+            raise ExtrapolationError(
+                value, self.length_range, "pod length", unit="mm", scale=1e3,
+                hint="the pod table has one row, so no law to extrapolate by: pass "
+                     "--constant-pods (PodTable.as_constant()) to use its K_T and C_T at every "
+                     "pod length")
+        if not extrapolate:
+            raise ExtrapolationError(
+                value, self.length_range, "pod length", unit="mm", scale=1e3,
+                hint="pass --extrapolate (extrapolate=True) to continue the pod table's law "
+                     "beyond its end rows")
 
     def _interp(self, length: NDArray[np.float64], values: NDArray[np.float64]) -> NDArray[Any]:
         if self.n_rows == 1:
@@ -230,23 +344,36 @@ class PodTable:
     def k_t_at(self, length: ArrayLike, *, extrapolate: bool = False) -> Any:
         """Equivalent stiffness K_T [N/m] at pod length(s) ``length`` [m].
 
-        Returns a float for a scalar length, else an array of the same shape.
+        Returns a float for a scalar length, else an array of the same shape. Outside the
+        tested range (``extrapolate=True``) the end segment's law is continued (module notes).
+
+        Raises
+        ------
+        ExtrapolationError
+            A length is outside the tested range and not ``extrapolate``; the table has one
+            row and is not constant; or the extrapolated stiffness would be ``<= 0``.
         """
         lengths = np.asarray(length, dtype=np.float64)
         self._check(lengths, extrapolate)
         if self.interpolation == "compliance":
-            k = 1.0 / self._interp(lengths, 1.0 / self.k_t)
+            with np.errstate(divide="ignore"):
+                k = 1.0 / self._interp(lengths, 1.0 / self.k_t)
         else:
             k = self._interp(lengths, self.k_t)
-        if np.any(k <= 0):
+        bad = ~(np.isfinite(k) & (k > 0))
+        if np.any(bad):
             raise ExtrapolationError(
-                float(lengths[k <= 0].flat[0]), self.length_range,
-                "pod length [m] (extrapolated stiffness would be <= 0)",
-            )
+                float(lengths[bad].flat[0]), self.length_range, "pod length", unit="mm",
+                scale=1e3, hint="the pod table's law extrapolated there gives a stiffness <= 0; "
+                                "test the pod closer to this length")
         return float(k) if np.ndim(k) == 0 else k
 
     def c_t_at(self, length: ArrayLike, *, extrapolate: bool = False) -> Any:
-        """Equivalent damping C_T [N s/m] at pod length(s) ``length`` [m], piecewise linear."""
+        """Equivalent damping C_T [N s/m] at pod length(s) ``length`` [m], piecewise linear.
+
+        Continued linearly outside the tested range with ``extrapolate=True``, and never below
+        0 (module notes); raises as :meth:`k_t_at`.
+        """
         lengths = np.asarray(length, dtype=np.float64)
         self._check(lengths, extrapolate)
         c = np.maximum(self._interp(lengths, self.c_t), 0.0)

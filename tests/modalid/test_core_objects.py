@@ -133,7 +133,7 @@ def test_podtable_paper_table1_and_interpolation():
     linear = PodTable.paper_table1(interpolation="linear")
     assert linear.k_t_at(mid) == pytest.approx(0.5 * (2.5e8 + 1.46e8), rel=1e-12)
     assert table.c_t_at(mid) == pytest.approx(0.5 * (1031 + 726), rel=1e-12)
-    with pytest.raises(ExtrapolationError, match="0.97"):
+    with pytest.raises(ExtrapolationError, match="970 mm .*--extrapolate"):
         table.k_t_at(0.97)
     assert table.k_t_at(0.97, extrapolate=True) < 1.05e8
     vector = table.k_t_at(np.full((2, 3), 0.8))
@@ -149,7 +149,7 @@ def test_podtable_rows_merge_and_conflict():
     table = PodTable.from_rows(rows)
     assert table.pod_length.tolist() == [0.8, 0.9]
     rows.append({"pod_length": 0.9, "k_t": 1.2e8, "c_t": 400.0})
-    with pytest.raises(PodTableError, match="0.9 m give conflicting k_t"):
+    with pytest.raises(PodTableError, match="900.00 mm give conflicting k_t"):
         PodTable.from_rows(rows)
     with pytest.raises(PodTableError, match="k_t must be > 0"):
         PodTable(pod_length=[0.8], k_t=[-1.0], c_t=[0.0])
