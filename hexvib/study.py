@@ -31,6 +31,18 @@ the row printed "along z" is a rotation and the one printed "around z" a transla
 4-6 are per platform DOF (:data:`hexvib.model.DOFS`); Table 4 is read in metres and radians, not
 the printed mm (docs/hexvib_table3.md).
 
+Pod-table coverage. A campaign need not test the whole stroke. Every pose of the study is
+checked against the pod table's tested range first (:class:`PoseCoverage`): a configuration
+or the harmonic case with a pod outside it is **not computed** and listed in
+:attr:`PlatformStudy.coverage` as "outside the tested pod range", as the frequency maps mark
+such poses with status 2; the milling study runs on the configurations that are computed
+(none left: no milling study). With ``extrapolate=True`` (``--extrapolate``) they are computed
+by the pod table's law continued beyond its end rows (:mod:`modalid.podtable`) and marked
+"extrapolated" (and in each map's ``extrapolated`` mask). A constant one-row table
+(``--constant-pods``) holds at every length: its poses are computed and marked extrapolated.
+A pose outside the geometry's workspace is listed as such and not computed either.
+:attr:`PlatformStudy.complete` tells whether everything asked for was computed.
+
 ``fast=True`` (tests) steps the spindle speed by 25 rpm instead of 1 rpm; the resonance speeds
 and their half-power points are still added, so no peak is missed; everything else is the
 same.
@@ -53,6 +65,7 @@ from numpy.typing import NDArray
 from hexvib.chatter import StabilityLobes
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import MassForm, PlatformInertia
+from hexvib.kinematics import pod_kinematics
 from hexvib.machining import (
     PAPER_CONFIGURATIONS,
     PAPER_OPERATIONS,
@@ -76,6 +89,7 @@ from modalid.frf import FRF
 from modalid.podtable import PodTable
 
 __all__ = [
+    "COVERAGE_STATUS",
     "DEFAULT_AMPLITUDE_LIMIT",
     "PAPER_TABLES",
     "TABLE3_ROWS",
@@ -86,6 +100,7 @@ __all__ = [
     "MillingStudy",
     "PaperValue",
     "PlatformStudy",
+    "PoseCoverage",
     "Progress",
     "StudySettings",
     "WorkspaceGrid",
@@ -161,6 +176,77 @@ def _load_paper_tables() -> tuple[PaperValue, ...]:
 
 PAPER_TABLES: tuple[PaperValue, ...] = _load_paper_tables()
 """The paper's Tables 3-6 (``hexvib/data/paper_tables.csv``)."""
+
+
+# -- pod-table coverage ---------------------------------------------------------------------
+COVERAGE_STATUS = ("tested", "extrapolated", "outside the tested pod range",
+                   "outside the workspace")
+"""Values of :attr:`PoseCoverage.status`; the first two are computed."""
+
+
+@dataclass(frozen=True, slots=True)
+class PoseCoverage:
+    """How the pod table covers one pose of the study.
+
+    Parameters
+    ----------
+    name : str
+        ``"configuration <n> (<label>)"`` or ``"Section 4 harmonic case"``.
+    height : float
+        Height ``Z`` of the ``{P}`` origin [m].
+    pod_lengths : ndarray, shape (6,)
+        Pod lengths at the pose [m].
+    status : str
+        One of :data:`COVERAGE_STATUS`: all pods within the tested range; some extrapolated;
+        some outside it (not computed); a pod outside the geometry's length range (not
+        computed).
+    """
+
+    name: str
+    height: float
+    pod_lengths: NDArray[np.float64]
+    status: str
+
+    def __post_init__(self) -> None:
+        if self.status not in COVERAGE_STATUS:
+            raise ValueError(f"unknown coverage status {self.status!r}")
+        object.__setattr__(self, "pod_lengths", _frozen(np.array(self.pod_lengths, dtype=float)))
+
+    @property
+    def computed(self) -> bool:
+        """Whether the study computed this pose (tested or extrapolated)."""
+        return self.status in COVERAGE_STATUS[:2]
+
+    def describe(self, pods: PodTable) -> str:
+        """One line for reports and logs: what, where, which pod lengths, and what to do."""
+        low, high = float(self.pod_lengths.min()) * 1e3, float(self.pod_lengths.max()) * 1e3
+        lengths = f"{low:.2f}" if f"{low:.2f}" == f"{high:.2f}" else f"{low:.2f}-{high:.2f}"
+        text = (f"{self.name}: Z {self.height * 1e3:.0f} mm, pod lengths {lengths} mm, "
+                f"tested range {pods.range_text}: {self.status}")
+        if self.status == "outside the tested pod range":
+            text += (", not computed (pass --constant-pods to use the one-row table at every "
+                     "length)" if pods.n_rows == 1 else
+                     ", not computed (pass --extrapolate to extrapolate by the pod table's law)")
+        elif self.status == "outside the workspace":
+            text += ", not computed"
+        elif self.status == "extrapolated":
+            text += (" (constant K_T, C_T)" if pods.is_constant else
+                     f" ({'1/K_T' if pods.interpolation == 'compliance' else 'K_T'} and C_T "
+                     "continued linearly beyond the end rows)")
+        return text
+
+
+def _coverage(name: str, geometry: HexapodGeometry, pose: Pose, pods: PodTable,
+              allow: bool) -> PoseCoverage:
+    lengths = np.asarray(pod_kinematics(geometry, pose).pod_lengths, dtype=float)
+    low, high = geometry.pod_length_range
+    if np.any((lengths < low) | (lengths > high)):
+        status = "outside the workspace"
+    elif np.any(pods.outside(lengths)):
+        status = "extrapolated" if allow else "outside the tested pod range"
+    else:
+        status = "tested"
+    return PoseCoverage(name, float(pose.position[2]), lengths, status)
 
 
 # -- settings ------------------------------------------------------------------------------
@@ -509,6 +595,8 @@ class PlatformStudy:
     pods : PodTable
         The pod table the study used.
     configurations : tuple of TableConfiguration
+        The configurations computed (those of the settings whose pods the table covers, or
+        all with ``extrapolate``); the others are in ``coverage``.
     dynamics : tuple of PlatformDynamics
         Model, complex modes and tool point per configuration.
     modes : tuple of ModalResult
@@ -519,10 +607,15 @@ class PlatformStudy:
         Squeezed map over ``mass`` x ``z`` (payload grid).
     xy_map : FrequencyMap
         Squeezed map over ``x`` x ``y`` x ``z`` at one mass.
-    harmonic : HarmonicStudy
-    milling : MillingStudy
+    harmonic : HarmonicStudy or None
+        None when the harmonic case's pose is not computed (``coverage``).
+    milling : MillingStudy or None
+        None when no configuration is computed.
     comparison : tuple of ComparisonRow
-        Paper Tables 3-6 against ours.
+        Paper Tables 3-6 against ours (``ours`` NaN where not computed).
+    coverage : tuple of PoseCoverage
+        Every configuration of the settings, then the harmonic case, with its pod-table
+        coverage (module notes).
     """
 
     settings: StudySettings
@@ -534,9 +627,51 @@ class PlatformStudy:
     height_map: FrequencyMap
     payload_map: FrequencyMap
     xy_map: FrequencyMap
-    harmonic: HarmonicStudy
-    milling: MillingStudy
+    harmonic: HarmonicStudy | None
+    milling: MillingStudy | None
     comparison: tuple[ComparisonRow, ...]
+    coverage: tuple[PoseCoverage, ...] = ()
+
+    @property
+    def maps(self) -> tuple[FrequencyMap, ...]:
+        """The height, payload and x-y frequency maps."""
+        return (self.height_map, self.payload_map, self.xy_map)
+
+    @property
+    def not_computed(self) -> tuple[PoseCoverage, ...]:
+        """The poses of ``coverage`` the study left out."""
+        return tuple(c for c in self.coverage if not c.computed)
+
+    @property
+    def extrapolated(self) -> bool:
+        """Whether any computed pose or map point used extrapolated pod values."""
+        return any(c.status == "extrapolated" for c in self.coverage) or any(
+            bool(np.any(m.extrapolated)) for m in self.maps)
+
+    @property
+    def complete(self) -> bool:
+        """Whether everything asked for was computed (no pose or map point left out for the
+        pod table's range; map points outside the geometry's workspace do not count)."""
+        return not self.not_computed and not any(bool(np.any(m.outside_pods))
+                                                 for m in self.maps)
+
+    def coverage_notes(self) -> tuple[str, ...]:
+        """One line per pose left out or extrapolated, and per map with points left out."""
+        notes = [c.describe(self.pods) for c in self.coverage if c.status != "tested"]
+        names = ("height map", "payload map", "x-y map")
+        hint = ("--constant-pods" if self.pods.n_rows == 1 and not self.pods.is_constant
+                else "--extrapolate")
+        for name, fmap in zip(names, self.maps, strict=True):
+            outside = int(np.sum(fmap.outside_pods))
+            if outside:
+                notes.append(f"{name}: {outside} of {fmap.status.size} points outside the "
+                             f"tested pod range {self.pods.range_text}, not computed (pass "
+                             f"{hint})")
+            extrapolated = int(np.sum(fmap.extrapolated))
+            if extrapolated:
+                notes.append(f"{name}: {extrapolated} of {fmap.status.size} points "
+                             f"extrapolated beyond the tested pod range {self.pods.range_text}")
+        return tuple(notes)
 
     def comparison_of(self, table: int) -> tuple[ComparisonRow, ...]:
         """The comparison rows of one paper table."""
@@ -625,11 +760,12 @@ def _milling(settings: StudySettings, dynamics: tuple[PlatformDynamics, ...],
 
 
 def _comparison(configurations: tuple[TableConfiguration, ...], modes: tuple[ModalResult, ...],
-                harmonic: HarmonicStudy, milling: MillingStudy) -> tuple[ComparisonRow, ...]:
+                harmonic: HarmonicStudy | None,
+                milling: MillingStudy | None) -> tuple[ComparisonRow, ...]:
     number = {c.number: i for i, c in enumerate(configurations)}
     rows = []
-    ops = milling.operations
-    ranges5 = milling.frequency_ranges
+    ops = () if milling is None else milling.operations
+    ranges5 = None if milling is None else milling.frequency_ranges
     for value in PAPER_TABLES:
         basis = ""
         ours = float("nan")
@@ -641,12 +777,16 @@ def _comparison(configurations: tuple[TableConfiguration, ...], modes: tuple[Mod
                 ours = float(modes[index].frequency_of(label))
         elif value.table == 4:
             d = DOFS.index(value.quantity)
-            column = harmonic.peak_grid[:, d]
-            ours = float(column.min() if value.statistic == "min" else column.max())
-            basis = f"largest |{value.quantity}| on the {harmonic.case.f_step:g} Hz grid"
+            basis = f"largest |{value.quantity}| on the harmonic case's grid"
+            if harmonic is not None:
+                column = harmonic.peak_grid[:, d]
+                ours = float(column.min() if value.statistic == "min" else column.max())
+                basis = f"largest |{value.quantity}| on the {harmonic.case.f_step:g} Hz grid"
         elif value.table == 5:
             d = DOFS.index(value.quantity)
-            if value.statistic == "min":
+            if ranges5 is None:
+                pass
+            elif value.statistic == "min":
                 ours = float(np.nanmin(ranges5[:, d, 0])) if np.any(
                     np.isfinite(ranges5[:, d, 0])) else float("nan")
             else:
@@ -656,7 +796,7 @@ def _comparison(configurations: tuple[TableConfiguration, ...], modes: tuple[Mod
         elif value.table == 6:
             d = DOFS.index(value.quantity)
             basis = f"largest {value.quantity} amplitude over spindle speed"
-            if value.case in ops:
+            if milling is not None and value.case in ops:
                 o = ops.index(value.case)
                 ours = float(milling.vibration_ranges[o, d, 0 if value.statistic == "min"
                                                       else 1])
@@ -693,12 +833,20 @@ def run_platform_study(
 
     Raises
     ------
-    WorkspaceError, ExtrapolationError
-        A configuration's pods are outside the geometry's or the pod table's range.
+    SingularPoseError
+        A configuration is singular. Poses outside the workspace or the pod table's tested
+        range are not errors: they are left out and listed in ``coverage`` (module notes).
     """
     geometry = geometry or HexapodGeometry.paper()
     effective = settings.effective()
-    configurations = tuple(effective.configurations)
+    allow = effective.extrapolate or pods.is_constant
+    requested = tuple(effective.configurations)
+    coverage = [_coverage(f"configuration {c.number} ({c.label})", geometry, c.pose, pods, allow)
+                for c in requested]
+    configurations = tuple(c for c, cov in zip(requested, coverage, strict=True) if cov.computed)
+    case = effective.harmonic
+    coverage.append(_coverage("Section 4 harmonic case", geometry,
+                              Pose(np.array(case.position), np.array(case.angles)), pods, allow))
     n_config = len(configurations)
 
     dynamics_list, modes_list = [], []
@@ -707,7 +855,7 @@ def run_platform_study(
     for index, configuration in enumerate(configurations):
         model = PlatformModel.at_pose(
             geometry, configuration.pose, pods, effective.inertia(configuration.mass),
-            mass_form=effective.mass_form, extrapolate=effective.extrapolate)
+            mass_form=effective.mass_form, extrapolate=allow)
         modes_list.append(modal_analysis(model))
         dynamics_list.append(PlatformDynamics.from_model(model, tool_point=point,
                                                          label=configuration.label))
@@ -729,15 +877,18 @@ def run_platform_study(
                              masses=[grid.xy_mass], **options).squeeze()  # type: ignore[arg-type]
     _report(progress, "workspace maps", 3, 3)
 
-    _report(progress, "harmonic response", 0, 1)
-    harmonic = _harmonic(effective, geometry, pods, dynamics)
-    _report(progress, "harmonic response", 1, 1)
+    harmonic = None
+    if coverage[-1].computed:
+        _report(progress, "harmonic response", 0, 1)
+        harmonic = _harmonic(replace(effective, extrapolate=allow), geometry, pods, dynamics)
+        _report(progress, "harmonic response", 1, 1)
 
-    milling = _milling(effective, dynamics, progress)
+    milling = _milling(effective, dynamics, progress) if dynamics else None
 
     comparison = _comparison(configurations, modes, harmonic, milling)
     _report(progress, "comparison", 1, 1)
     return PlatformStudy(
         settings=effective, geometry=geometry, pods=pods, configurations=configurations,
         dynamics=dynamics, modes=modes, height_map=height_map, payload_map=payload_map,
-        xy_map=xy_map, harmonic=harmonic, milling=milling, comparison=comparison)
+        xy_map=xy_map, harmonic=harmonic, milling=milling, comparison=comparison,
+        coverage=tuple(coverage))

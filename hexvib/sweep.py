@@ -4,6 +4,12 @@
 positions and angles (vectorised over poses, in chunks of bounded memory); the only Python
 loops run over pod tables, masses and chunks. Poses outside the workspace stay in the map as
 NaN with a status code (:data:`~hexvib.modal.STATUS_CODES`); nothing is dropped.
+
+Pod-table coverage: a pose with a pod outside its table's tested range has status 2 ("outside
+the tested pod range", NaN) unless ``extrapolate=True``; then it is computed by the table's
+law continued (:mod:`modalid.podtable`) and marked in :attr:`FrequencyMap.extrapolated`. A
+constant table (``--constant-pods``) holds at every length by assumption: its poses are
+computed and marked extrapolated wherever a pod is off the tested length.
 """
 
 from __future__ import annotations
@@ -60,6 +66,9 @@ class FrequencyMap:
         Axes dropped by :meth:`squeeze`, with their single value.
     settings : Mapping
         Geometry name, mass form and inertia descriptions used.
+    extrapolated : ndarray of bool, shape (*grid), optional
+        True where a valid point has a pod outside its table's tested range, its K_T / C_T
+        extrapolated (module notes); default all False.
     """
 
     axis_names: tuple[str, ...]
@@ -71,12 +80,16 @@ class FrequencyMap:
     pod_tables: tuple[PodTable, ...]
     fixed: Mapping[str, float] = field(default_factory=dict)
     settings: Mapping[str, Any] = field(default_factory=dict)
+    extrapolated: NDArray[np.bool_] | None = None
 
     def __post_init__(self) -> None:
         grid = tuple(np.size(axis) for axis in self.axes)
+        if self.extrapolated is None:
+            object.__setattr__(self, "extrapolated", np.zeros(grid, dtype=bool))
         if len(self.axis_names) != len(self.axes):
             raise ValueError("one axis name per axis is needed")
-        for name, tail in (("f_n", (6,)), ("zeta", (6,)), ("labels", (6,)), ("status", ())):
+        for name, tail in (("f_n", (6,)), ("zeta", (6,)), ("labels", (6,)), ("status", ()),
+                           ("extrapolated", ())):
             array = np.array(getattr(self, name))
             if array.shape != (*grid, *tail):
                 raise ValueError(f"{name} has shape {array.shape}, expected {(*grid, *tail)}")
@@ -100,6 +113,11 @@ class FrequencyMap:
     def valid(self) -> NDArray[np.bool_]:
         """Mask of valid grid points (inside the workspace, not singular)."""
         return np.asarray(self.status == 0)
+
+    @property
+    def outside_pods(self) -> NDArray[np.bool_]:
+        """Mask of the points not computed for a pod outside its table's tested range."""
+        return np.asarray(self.status == 2)
 
     def axis(self, name: str) -> NDArray[np.float64]:
         """Values of the axis called ``name``."""
@@ -131,6 +149,7 @@ class FrequencyMap:
             zeta=self.zeta.reshape(*new_shape, 6),
             labels=self.labels.reshape(*new_shape, 6),
             status=self.status.reshape(new_shape),
+            extrapolated=np.asarray(self.extrapolated).reshape(new_shape),
             fixed=fixed,
         )
 
@@ -180,7 +199,9 @@ def sweep_workspace(
     mass_form : {"rigid_body", "paper"}
         Form of ``M_V`` (:mod:`hexvib.inertia`).
     extrapolate : bool
-        Let the pod tables extend beyond their tested lengths.
+        Let the pod tables extend beyond their tested lengths (``--extrapolate``); the points
+        that do are marked in :attr:`FrequencyMap.extrapolated`. Without it they have status
+        2 (module notes).
     progress : callable, optional
         Called as ``progress(done, total)`` after each block of poses.
 
@@ -222,10 +243,14 @@ def sweep_workspace(
     zeta = np.full((*shape, 6), np.nan)
     labels = np.full((*shape, 6), "", dtype="<U9")
     status = np.zeros(shape, dtype=np.int8)
+    extrapolated = np.zeros(shape, dtype=bool)
     total = len(tables) * mass_axis.size * n_poses
     done = 0
     inertias = [inertia_of(float(m)) for m in mass_axis]
+    lengths = _pod_lengths(geometry, positions, angles)
     for t_index, table in enumerate(tables):
+        allow = extrapolate or table.is_constant
+        outside = np.any(table.outside(lengths), axis=-1)
         for m_index, body in enumerate(inertias):
             flat_f = f_n[t_index, m_index].reshape(n_poses, 6)
             flat_z = zeta[t_index, m_index].reshape(n_poses, 6)
@@ -235,7 +260,7 @@ def sweep_workspace(
                 stop = min(start + _CHUNK, n_poses)
                 modes = modal_sweep(
                     geometry, Pose(positions[start:stop], angles[start:stop]), table, body,
-                    mass_form=mass_form, extrapolate=extrapolate)
+                    mass_form=mass_form, extrapolate=allow)
                 flat_f[start:stop] = modes.f_n
                 flat_z[start:stop] = modes.zeta
                 flat_l[start:stop] = modes.labels
@@ -243,6 +268,7 @@ def sweep_workspace(
                 done += stop - start
                 if progress is not None:
                     progress(done, total)
+            extrapolated[t_index, m_index] = (outside & (flat_s == 0)).reshape(pose_shape)
     axes = (np.arange(len(tables), dtype=np.float64), mass_axis, *pose_axes)
     return FrequencyMap(
         axis_names=AXIS_NAMES,
@@ -258,4 +284,13 @@ def sweep_workspace(
             "inertia": [body.description for body in inertias],
             "extrapolate": extrapolate,
         },
+        extrapolated=extrapolated,
     )
+
+
+def _pod_lengths(geometry: HexapodGeometry, positions: NDArray[np.float64],
+                 angles: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Pod lengths (n_poses, 6) [m] of poses given as positions and angles (n_poses, 3)."""
+    rotation = Pose(positions, angles).rotation
+    joints = positions[:, None, :] + np.swapaxes(rotation @ geometry.platform_joints.T, -1, -2)
+    return np.asarray(np.linalg.norm(joints - geometry.base_joints, axis=-1))
