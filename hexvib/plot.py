@@ -67,6 +67,8 @@ def plot_frequency_map(
     x_scale: float = 1e3,
     reference: tuple[ArrayLike, ArrayLike] | None = None,
     reference_label: str = "paper",
+    marked: ArrayLike | None = None,
+    marked_label: str = "pod values extrapolated",
     ax: Axes | None = None,
     title: str | None = None,
 ) -> Figure:
@@ -90,6 +92,9 @@ def plot_frequency_map(
         (n_ref, n_modes) or (n_ref,), drawn as open markers; NaN entries are skipped.
     reference_label : str
         Legend text of the reference points.
+    marked : array_like of bool, shape (n,), optional
+        Points to shade with an orange band (for example those whose pod values are
+        extrapolated), with legend text ``marked_label``.
     ax : Axes, optional
         Axes to draw into.
     title : str, optional
@@ -116,7 +121,7 @@ def plot_frequency_map(
     else:
         fig = ax.figure
     order = np.argsort(xs, kind="stable")
-    for k, label in enumerate(dict.fromkeys(labels.ravel())):
+    for k, label in enumerate(label for label in dict.fromkeys(labels.ravel()) if label):
         pick = labels[order] == label
         rows, cols = np.nonzero(pick)
         ax.plot(xs[order][rows], freqs[order][rows, cols], marker="os^Dv<>"[k % 7], ms=4,
@@ -129,10 +134,20 @@ def plot_frequency_map(
         keep = np.isfinite(f_ref)
         ax.plot(x_all[keep], f_ref[keep], "s", mfc="none", mec="k", ms=7, ls="none",
                 label=reference_label)
+    if marked is not None and np.any(marked):
+        flags = np.asarray(marked, dtype=bool).ravel()[order]
+        ordered = xs[order]
+        half = 0.5 * np.min(np.diff(ordered)) if ordered.size > 1 else 0.5
+        for k, index in enumerate(np.flatnonzero(flags)):
+            ax.axvspan(ordered[index] - half, ordered[index] + half, color="tab:orange",
+                       alpha=0.2, lw=0, label=marked_label if k == 0 else None)
     ax.set_xlabel(f"{x_label} [{x_unit}]")
     ax.set_ylabel("natural frequency [Hz]")
     ax.grid(True, alpha=0.35)
-    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    if not np.any(np.isfinite(freqs)):
+        ax.text(0.5, 0.5, "not computed", transform=ax.transAxes, ha="center", va="center")
+    if ax.get_legend_handles_labels()[1]:
+        ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     if title:
         ax.set_title(title)
     return fig
@@ -150,6 +165,8 @@ def plot_workspace_map(
     value_label: str = "lowest natural frequency",
     value_unit: str = "Hz",
     levels: int | ArrayLike = 8,
+    marked: ArrayLike | None = None,
+    marked_label: str = "pod values extrapolated",
     ax: Axes | None = None,
     title: str | None = None,
 ) -> Figure:
@@ -171,6 +188,9 @@ def plot_workspace_map(
         Colour-bar title.
     levels : int or array_like
         Contour lines drawn over the colour map (count or values).
+    marked : array_like of bool, shape (ny, nx), optional
+        Cells to shade orange (for example poses whose pod values are extrapolated), with
+        legend text ``marked_label``.
     ax : Axes, optional
         Axes to draw into.
     title : str, optional
@@ -196,6 +216,15 @@ def plot_workspace_map(
         ax.clabel(lines, fontsize="x-small", fmt="%.4g")
     colorbar = fig.colorbar(mesh, ax=ax)
     colorbar.set_label(f"{value_label} [{value_unit}]")
+    if marked is not None and np.any(marked):
+        from matplotlib.colors import ListedColormap
+        from matplotlib.patches import Patch
+
+        flags = np.ma.masked_where(~np.asarray(marked, dtype=bool), np.ones(grid.shape))
+        ax.pcolormesh(xs, ys, flags, shading="nearest", cmap=ListedColormap(["tab:orange"]),
+                      alpha=0.45)
+        ax.legend(handles=[Patch(color="tab:orange", alpha=0.45, label=marked_label)],
+                  fontsize="x-small", loc="lower right")
     ax.set_xlabel(f"{x_label} [{xy_unit}]")
     ax.set_ylabel(f"{y_label} [{xy_unit}]")
     ax.set_aspect("equal", adjustable="box")

@@ -52,8 +52,8 @@ def _height_figure(study: PlatformStudy) -> Figure:
         plot_frequency_map(heights, fmap.f_n[m], mode_labels=fmap.labels[m], ax=ax,
                            reference=(ref_h, ref_f) if ref_h.size else None,
                            reference_label="paper Table 3 (analytical)",
-                           title=f"moving mass {mass:g} kg")
-        if m < masses.size - 1:
+                           marked=fmap.extrapolated[m], title=f"moving mass {mass:g} kg")
+        if m < masses.size - 1 and ax.get_legend() is not None:
             ax.get_legend().remove()
     return fig
 
@@ -68,8 +68,8 @@ def _payload_figure(study: PlatformStudy) -> Figure:
     for h, (ax, height) in enumerate(zip(axes, heights, strict=True)):
         plot_frequency_map(masses, fmap.f_n[:, h], mode_labels=fmap.labels[:, h], ax=ax,
                            x_label="moving mass", x_unit="kg", x_scale=1.0,
-                           title=f"Z = {height * _MM:g} mm")
-        if h < heights.size - 1:
+                           marked=fmap.extrapolated[:, h], title=f"Z = {height * _MM:g} mm")
+        if h < heights.size - 1 and ax.get_legend() is not None:
             ax.get_legend().remove()
     return fig
 
@@ -84,7 +84,7 @@ def _xy_figure(study: PlatformStudy) -> Figure:
     lowest = np.asarray(fmap.f_n)[..., 0]  # (x, y, z)
     for k, ax in enumerate(axes):
         plot_workspace_map(x, y, lowest[:, :, k].T, ax=ax, value_label="lowest f_n",
-                           title=f"Z = {z[k] * _MM:g} mm")
+                           marked=fmap.extrapolated[:, :, k].T, title=f"Z = {z[k] * _MM:g} mm")
     return fig
 
 

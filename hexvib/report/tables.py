@@ -21,8 +21,9 @@ UFF_NAME = "harmonic_frf.uff"
 TABLES = ("pods", "natural_frequencies", "modes", "frequency_map_height",
           "frequency_map_payload", "frequency_map_xy", "harmonic_peaks", "harmonic_response",
           "resonances", "resonance_ranges", "vibration_ranges", "safe_map", "safe_bands",
-          "chatter", "comparison")
-"""Names of the CSV / JSON tables written beside the report."""
+          "chatter", "comparison", "coverage")
+"""Names of the CSV / JSON tables written beside the report (the harmonic ones only when the
+study has its harmonic case, the milling ones only when it has a milling study)."""
 
 _SIGNIFICANT = 12
 _ROUND_OFF = 1e-12  # mode-shape components below this share of the largest are round-off
@@ -196,6 +197,7 @@ def _map_rows(fmap: Any, axes: Sequence[str], prefix: str) -> list[dict[str, Any
                     enumerate(zip(axes, index, strict=True))})
         row["status"] = int(fmap.status[index])
         row["status_text"] = STATUS_CODES[int(fmap.status[index])]
+        row["extrapolated"] = bool(fmap.extrapolated[index])
         row.update({f"f_{label}": freq[label] for label in _LABELS})
         row.update({f"zeta_{label}": zeta[label] for label in _LABELS})
         rows.append(row)
@@ -207,7 +209,7 @@ _AXIS_UNITS = {"mass": "kg", "z": "m", "x": "m", "y": "m"}
 
 def _map_table(name: str, title: str, fmap: Any, axes: Sequence[str], prefix: str) -> _Table:
     units = {"key": "text", **{a: _AXIS_UNITS[a] for a in axes}, "status": "index",
-             "status_text": "text"}
+             "status_text": "text", "extrapolated": "text"}
     return _table(name, title, _frequency_units(units), _map_rows(fmap, axes, prefix))
 
 
@@ -396,9 +398,21 @@ def _comparison_table(study: PlatformStudy) -> _Table:
                    "ours": "unit of the row", "deviation": "1", "ratio": "1"}, rows)
 
 
+def _coverage_table(study: PlatformStudy) -> _Table:
+    rows = [{"key": f"s{i + 1}", "pose": c.name, "height": c.height,
+             "pod_length_min": float(c.pod_lengths.min()),
+             "pod_length_max": float(c.pod_lengths.max()), "status": c.status,
+             "computed": c.computed} for i, c in enumerate(study.coverage)]
+    low, high = study.pods.length_range
+    return _table("coverage", "Pod-table coverage of every pose of the study: tested range "
+                  f"{low:.6g}-{high:.6g} m; 'outside the tested pod range' is not computed, "
+                  "'extrapolated' uses the pod table's law continued beyond its end rows",
+                  {"key": "text", "pose": "text", "height": "m", "pod_length_min": "m",
+                   "pod_length_max": "m", "status": "text", "computed": "text"}, rows)
+
+
 def platform_tables(study: PlatformStudy) -> dict[str, _Table]:
     """The tables of :data:`TABLES`, built from the study (rounded, keyed rows)."""
-    safe, bands = _safe_tables(study)
     tables = [
         _pods_table(study), _natural_table(study), _modes_table(study),
         _map_table("frequency_map_height", "Natural frequencies by mode label over platform "
@@ -409,15 +423,19 @@ def platform_tables(study: PlatformStudy) -> dict[str, _Table]:
         _map_table("frequency_map_xy", "Natural frequencies by mode label over the x-y "
                    f"stroke at {study.settings.workspace.xy_mass:g} kg (NaN: pose outside "
                    "the workspace, see status)", study.xy_map, ("x", "y", "z"), "xyz"),
-        _harmonic_peaks_table(study), _harmonic_response_table(study), _resonance_table(study),
-        _ranges_table(study, "resonance_ranges", "Table 5 analogue: tooth-passing frequencies "
-                      "at which each DOF resonates (k f = f_r), min / max over configurations",
-                      study.milling.frequency_ranges, ("Hz",) * 6),
-        _ranges_table(study, "vibration_ranges", "Table 6 analogue: largest amplitude over "
-                      "spindle speed, min / max over configurations",
-                      study.milling.vibration_ranges, DOF_UNITS, _vibration_extra(study)),
-        safe, bands, _chatter_table(study), _comparison_table(study),
     ]
+    if study.harmonic is not None:
+        tables += [_harmonic_peaks_table(study), _harmonic_response_table(study)]
+    if study.milling is not None:
+        safe, bands = _safe_tables(study)
+        tables += [
+            _resonance_table(study),
+            _ranges_table(study, "resonance_ranges", "Table 5 analogue: tooth-passing "
+                          "frequencies at which each DOF resonates (k f = f_r), min / max over "
+                          "configurations", study.milling.frequency_ranges, ("Hz",) * 6),
+            _ranges_table(study, "vibration_ranges", "Table 6 analogue: largest amplitude over "
+                          "spindle speed, min / max over configurations",
+                          study.milling.vibration_ranges, DOF_UNITS, _vibration_extra(study)),
+            safe, bands, _chatter_table(study)]
+    tables += [_comparison_table(study), _coverage_table(study)]
     return {table.name: table for table in tables}
-
-

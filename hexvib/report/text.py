@@ -64,7 +64,7 @@ def _table3_text(study: PlatformStudy) -> str:
 
     tilt_split = _span([abs(paper[(c, "around y")] / paper[(c, "around x")] - 1) * 100
                         for c, q in paper if q == "around x"], ".1f")
-    masses = sorted({c.mass for c in study.configurations})
+    masses = sorted({c.mass for c in study.configurations}) or [float("nan")]
     return (
         "Rows are matched to modes by label (dominant kinetic energy), not by position in the "
         "sorted list. The lateral (x, y) and vertical (z) modes do not depend on the platform "
@@ -252,7 +252,8 @@ def _settings_text(study: PlatformStudy) -> dict[str, str]:
                    f"{cut['rpm_from_to_step'][1]:g} rpm step {cut['rpm_from_to_step'][2]:g} "
                    "+ resonance speeds; limit "
                    f"{cut['amplitude_limit_m'] * _MICRO:g} µm; chatter {cut['chatter']}",
-        "cutting coefficients": study.milling.conditions[0].coefficients.source,
+        "cutting coefficients": "no milling study" if study.milling is None else
+                                study.milling.conditions[0].coefficients.source,
         "inertia": "; ".join(dict.fromkeys(described["inertia"])),
         "mass form": described["mass_form"],
         "fast": str(described["fast"]),

@@ -61,6 +61,7 @@ _FILE_TEXT = {
     "safe_map": "safe share per configuration and cut", "safe_bands": "safe spindle-speed "
     "bands", "chatter": "chatter limits", "comparison": "paper Tables 3-6 against ours",
     UFF_NAME.removesuffix(".uff"): "Section 4 receptance FRFs (6 DOFs x 6 loads), UFF 58",
+    "coverage": "pod-table coverage of every pose: tested, extrapolated or not computed",
 }
 
 
@@ -116,17 +117,15 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
     natural = tables["natural_frequencies"]
     comparison = tables["comparison"]
     harmonic = study.harmonic
-    lowest = min(range(len(study.modes)), key=lambda i: float(study.modes[i].f_n[0]))
-    low_cfg = study.configurations[lowest]
-    lateral = harmonic.resonance_of("u_x")
     t3 = {(r.case, r.quantity): r for r in study.comparison_of(3)}
-    section4 = next((c for c in study.configurations
-                     if np.allclose(c.pose.position, harmonic.case.position)
-                     and np.isclose(c.mass, harmonic.case.mass)), None)
+    section4 = None if harmonic is None else next(
+        (c for c in study.configurations if np.allclose(c.pose.position, harmonic.case.position)
+         and np.isclose(c.mass, harmonic.case.mass)), None)
 
     report = HtmlReport("Hexapod table: platform vibration report",
                         subtitle=f"{len(study.configurations)} configurations, "
-                        f"{len(milling.operations)} cuts, pod table with "
+                        f"{0 if milling is None else len(milling.operations)} cuts, pod table "
+                        "with "
                         f"{study.pods.n_rows} tested lengths "
                         f"({study.pods.pod_length.min() * _MM:.1f}–"
                         f"{study.pods.pod_length.max() * _MM:.1f} mm)")
@@ -138,10 +137,16 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
         "harmonic response of the paper's Section 4, the vibration under the paper's milling "
         "cuts with a safe-operation map (Sections 5–7), chatter limits, and a comparison with "
         "the paper's Tables 3–6. Every table is also written as CSV and JSON beside this file.")
-    flags = [("info", f"Lowest natural frequency {float(study.modes[lowest].f_n[0]):.1f} Hz "
-              f"({study.modes[lowest].labels[0]}) at configuration {low_cfg.number}, "
-              f"{low_cfg.label}.")]
-    if section4 is not None and (f"configuration {section4.number}", "along x") in t3:
+    flags = [("warning", note) for note in study.coverage_notes()]
+    if study.modes:
+        lowest = min(range(len(study.modes)), key=lambda i: float(study.modes[i].f_n[0]))
+        low_cfg = study.configurations[lowest]
+        flags.append(("info", f"Lowest natural frequency {float(study.modes[lowest].f_n[0]):.1f}"
+                      f" Hz ({study.modes[lowest].labels[0]}) at configuration {low_cfg.number}, "
+                      f"{low_cfg.label}."))
+    if harmonic is not None and section4 is not None and (
+            f"configuration {section4.number}", "along x") in t3:
+        lateral = harmonic.resonance_of("u_x")
         row = t3[(f"configuration {section4.number}", "along x")]
         flags.append(("ok" if abs(lateral / row.paper - 1) < 0.02 else "warning",
                       f"Section 4 case: lateral resonance at {lateral:.2f} Hz (paper Table 3 "
@@ -150,14 +155,14 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
     flags.append(("ok" if abs(lateral_dev) <= 0.02 else "warning",
                   f"Paper Table 3, lateral modes: largest deviation {_pct(lateral_dev)} "
                   "(inertia-free check, 2 % expected with the paper's pods)."))
-    safe_rows = tables["safe_map"].rows
-    if safe_rows:
+    safe_rows = tables["safe_map"].rows if milling is not None else ()
+    if milling is not None and safe_rows:
         share = [r["safe_fraction_forced"] for r in safe_rows]
         flags.append(("info", f"Forced vibration within {milling.safe_map.limit * _MICRO:g} µm "
                       f"over {_span([s * 100 for s in share], '.0f')} % of "
                       f"{_rpm_range(study)}, depending on configuration and cut."))
-    critical = milling.critical_depth
-    if critical is not None:
+    critical = None if milling is None else milling.critical_depth
+    if milling is not None and critical is not None:
         shallowest = min(c.axial_depth for c in milling.conditions)
         if float(critical.max()) < shallowest:
             flags.append(("warning", "Chatter: the absolute stable depth at the tool point "
@@ -227,113 +232,118 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
     report.figure(_xy_figure(study), "Lowest natural frequency over the x-y stroke",
                   dpi=_DPI)
 
-    report.section("Mode shapes", id="mode-shapes")
-    report.paragraph("The platform drawn on its six pods (grey: at rest; red: displaced along "
-                     "the mode, scaled to be visible), for the stiffest and the softest "
-                     "configuration.")
-    sketch = sorted({0, len(study.configurations) - 1})
-    for index in sketch:
-        report.figure(_mode_figure(study, index), "Mode shapes of configuration "
-                      f"{study.configurations[index].number} "
-                      f"({study.configurations[index].label})", dpi=_DPI)
-
-    case = harmonic.case
-    report.section("Harmonic response (paper Section 4)", id="harmonic")
-    report.paragraph(
-        f"F = {list(case.force)} N and M = {list(case.moment)} N m at the {{P}} origin, pose "
-        f"Z = {case.position[2] * _MM:g} mm, {case.mass:g} kg, {case.f_min:g}–{case.f_max:g} "
-        f"Hz on a {case.f_step:g} Hz grid plus {case.resonance_points} points across every "
-        f"mode's half-power band. The lateral resonance is at {lateral:.2f} Hz. The FRFs "
-        f"(6 DOFs × 6 load components) are in {UFF_NAME} (UFF 58).")
-    report.figure(_harmonic_figure(study), "Amplitude of the platform DOFs, Section 4 case",
-                  dpi=_DPI)
-    peaks = tables["harmonic_peaks"]
-    _show(report, peaks, ["configuration", "height", "mass", "grid_peak_u_x", "peak_u_x",
-                          "peak_frequency_u_x", "grid_peak_u_z", "peak_u_z",
-                          "peak_frequency_u_z"],
-          headers={"grid_peak_u_x": "u_x, 1 Hz grid", "peak_u_x": "u_x, resolved",
-                   "peak_frequency_u_x": "at", "grid_peak_u_z": "u_z, 1 Hz grid",
-                   "peak_u_z": "u_z, resolved", "peak_frequency_u_z": "at"},
-          units={"height": "mm", "mass": "kg", "grid_peak_u_x": "mm", "peak_u_x": "mm",
-                 "peak_frequency_u_x": "Hz", "grid_peak_u_z": "mm", "peak_u_z": "mm",
-                 "peak_frequency_u_z": "Hz"},
-          scale={"height": _MM, "grid_peak_u_x": _MM, "peak_u_x": _MM, "grid_peak_u_z": _MM,
-                 "peak_u_z": _MM},
-          formats={"height": ".0f", "mass": ".1f", "peak_frequency_u_x": ".2f",
-                   "peak_frequency_u_z": ".2f", "grid_peak_u_x": ".4g", "peak_u_x": ".4g",
-                   "grid_peak_u_z": ".4g", "peak_u_z": ".4g"},
-          caption="Largest amplitude under the Section 4 load at every configuration")
-    report.section("Comparison with paper Table 4", id="table4", level=3)
-    report.paragraph(_table4_text(study))
-    _comparison_section(report, comparison, 4, unit=None, percent=False,
-                        caption="Paper Table 4 (read in m and rad) against ours, 1 Hz grid")
-
-    report.section("Milling: vibration ranges", id="milling")
-    cut = milling.conditions[0]
-    report.paragraph(
-        "Steady-state platform vibration under the paper's cuts (Ti6Al4V, "
-        f"{cut.n_teeth}-flute {cut.diameter * _MM:g} mm end mill; roughing a = 4 mm, f_z = 0.15 "
-        "mm; finishing a = 1 mm, f_z = 0.10 mm; a_e = 20 mm), summed over the harmonics of the "
-        f"tooth-passing frequency, over {milling.sweep.spindle_speed_rpm.size} spindle speeds "
-        f"in {_rpm_range(study)} including every resonance speed. Amplitude is half the "
-        "peak-to-peak range over a tooth period.")
-    report.figure(_ranges_figure(study), "Translation amplitude against spindle speed: band "
-                  "from the least to the most affected configuration, with the amplitude "
-                  "limit", dpi=_DPI)
-    worst = int(np.argmax(milling.sweep.amplitude[:, :, 0].max(axis=(1, 2))))
-    report.figure(_sweep_figure(study, worst), "All six DOFs against spindle speed for the "
-                  f"most affected configuration ({study.configurations[worst].label})",
-                  dpi=_DPI)
-    report.section("Comparison with paper Table 5", id="table5", level=3)
-    report.paragraph(_table5_text(study))
-    _comparison_section(report, comparison, 5, unit="Hz", percent=False,
-                        caption="Paper Table 5 (resonance frequencies) against ours")
-    report.section("Comparison with paper Table 6", id="table6", level=3)
-    report.paragraph(_table6_text(study))
-    _comparison_section(report, comparison, 6, unit=None, percent=False,
-                        caption="Paper Table 6 (vibration ranges, m and rad) against ours")
-
-    report.section("Safe-operation map", id="safe-map")
-    report.paragraph(_safe_text(study, safe_rows))
-    report.figure(_safe_figure(study), "Spindle speeds at which every translation amplitude "
-                  "stays within the limit (forced vibration), per configuration", dpi=_DPI)
-    safe_table = tables["safe_map"]
-    distinct = {milling.operations[o] for o in _distinct_cuts(study)}
-    shown_rows = [r for r in safe_table.rows if r["operation"] in distinct]
-    _show(report, safe_table, ["configuration", "operation", "safe_fraction_forced",
-                               "safe_fraction", "n_bands_forced", "safe_above"],
-          rows=shown_rows,
-          headers={"safe_fraction_forced": "safe, forced vibration",
-                   "safe_fraction": "safe, with chatter", "n_bands_forced": "safe bands",
-                   "safe_above": "safe above"},
-          units={"safe_fraction_forced": "%", "safe_fraction": "%", "safe_above": "rpm"},
-          scale={"safe_fraction_forced": 100.0, "safe_fraction": 100.0},
-          formats={"safe_fraction_forced": ".1f", "safe_fraction": ".1f",
-                   "safe_above": ".0f"},
-          caption="Share of the spindle-speed range that is safe (every cut and the bands: "
-          "safe_map.csv, safe_bands.csv)")
-
-    if milling.lobes is not None:
-        report.section("Chatter stability", id="chatter")
-        report.paragraph("Regenerative chatter at the tool point from the platform's "
-                         "tool-point receptance (zero-order method of Altintas and Budak, "
-                         "rigid tool), for the stiffest and the softest configuration; dashed: "
-                         "the cuts' axial depths.")
+    sketch = sorted({0, len(study.configurations) - 1}) if study.configurations else []
+    if sketch:
+        report.section("Mode shapes", id="mode-shapes")
+        report.paragraph("The platform drawn on its six pods (grey: at rest; red: displaced along "
+                         "the mode, scaled to be visible), for the stiffest and the softest "
+                         "configuration.")
         for index in sketch:
-            report.figure(_lobes_figure(study, index), "Stability limit against spindle "
-                          f"speed, configuration {study.configurations[index].number}",
-                          dpi=_DPI)
-        chatter = tables["chatter"]
-        _show(report, chatter, ["configuration", "operation", "axial_depth", "critical_depth",
-                                "stable_fraction"],
-              rows=[r for r in chatter.rows if r["operation"] in distinct],
-              headers={"axial_depth": "cut depth", "critical_depth": "absolute stable depth",
-                       "stable_fraction": "stable share"},
-              units={"axial_depth": "mm", "critical_depth": "mm", "stable_fraction": "%"},
-              scale={"axial_depth": _MM, "critical_depth": _MM, "stable_fraction": 100.0},
-              formats={"axial_depth": ".3g", "critical_depth": ".3g",
-                       "stable_fraction": ".1f"},
-              caption="Chatter limits at the tool point")
+            report.figure(_mode_figure(study, index), "Mode shapes of configuration "
+                          f"{study.configurations[index].number} "
+                          f"({study.configurations[index].label})", dpi=_DPI)
+
+    if harmonic is not None:
+        lateral = harmonic.resonance_of("u_x")
+        case = harmonic.case
+        report.section("Harmonic response (paper Section 4)", id="harmonic")
+        report.paragraph(
+            f"F = {list(case.force)} N and M = {list(case.moment)} N m at the {{P}} origin, pose "
+            f"Z = {case.position[2] * _MM:g} mm, {case.mass:g} kg, {case.f_min:g}–{case.f_max:g} "
+            f"Hz on a {case.f_step:g} Hz grid plus {case.resonance_points} points across every "
+            f"mode's half-power band. The lateral resonance is at {lateral:.2f} Hz. The FRFs "
+            f"(6 DOFs × 6 load components) are in {UFF_NAME} (UFF 58).")
+        report.figure(_harmonic_figure(study), "Amplitude of the platform DOFs, Section 4 case",
+                      dpi=_DPI)
+        peaks = tables["harmonic_peaks"]
+        _show(report, peaks, ["configuration", "height", "mass", "grid_peak_u_x", "peak_u_x",
+                              "peak_frequency_u_x", "grid_peak_u_z", "peak_u_z",
+                              "peak_frequency_u_z"],
+              headers={"grid_peak_u_x": "u_x, 1 Hz grid", "peak_u_x": "u_x, resolved",
+                       "peak_frequency_u_x": "at", "grid_peak_u_z": "u_z, 1 Hz grid",
+                       "peak_u_z": "u_z, resolved", "peak_frequency_u_z": "at"},
+              units={"height": "mm", "mass": "kg", "grid_peak_u_x": "mm", "peak_u_x": "mm",
+                     "peak_frequency_u_x": "Hz", "grid_peak_u_z": "mm", "peak_u_z": "mm",
+                     "peak_frequency_u_z": "Hz"},
+              scale={"height": _MM, "grid_peak_u_x": _MM, "peak_u_x": _MM, "grid_peak_u_z": _MM,
+                     "peak_u_z": _MM},
+              formats={"height": ".0f", "mass": ".1f", "peak_frequency_u_x": ".2f",
+                       "peak_frequency_u_z": ".2f", "grid_peak_u_x": ".4g", "peak_u_x": ".4g",
+                       "grid_peak_u_z": ".4g", "peak_u_z": ".4g"},
+              caption="Largest amplitude under the Section 4 load at every configuration")
+        report.section("Comparison with paper Table 4", id="table4", level=3)
+        report.paragraph(_table4_text(study))
+        _comparison_section(report, comparison, 4, unit=None, percent=False,
+                            caption="Paper Table 4 (read in m and rad) against ours, 1 Hz grid")
+
+    if milling is not None:
+        report.section("Milling: vibration ranges", id="milling")
+        cut = milling.conditions[0]
+        report.paragraph(
+            "Steady-state platform vibration under the paper's cuts (Ti6Al4V, "
+            f"{cut.n_teeth}-flute {cut.diameter * _MM:g} mm end mill; roughing a = 4 mm, "
+            "f_z = 0.15 mm; finishing a = 1 mm, f_z = 0.10 mm; a_e = 20 mm), summed over the "
+            "harmonics of the "
+            f"tooth-passing frequency, over {milling.sweep.spindle_speed_rpm.size} spindle speeds "
+            f"in {_rpm_range(study)} including every resonance speed. Amplitude is half the "
+            "peak-to-peak range over a tooth period.")
+        report.figure(_ranges_figure(study), "Translation amplitude against spindle speed: band "
+                      "from the least to the most affected configuration, with the amplitude "
+                      "limit", dpi=_DPI)
+        worst = int(np.argmax(milling.sweep.amplitude[:, :, 0].max(axis=(1, 2))))
+        report.figure(_sweep_figure(study, worst), "All six DOFs against spindle speed for the "
+                      f"most affected configuration ({study.configurations[worst].label})",
+                      dpi=_DPI)
+        report.section("Comparison with paper Table 5", id="table5", level=3)
+        report.paragraph(_table5_text(study))
+        _comparison_section(report, comparison, 5, unit="Hz", percent=False,
+                            caption="Paper Table 5 (resonance frequencies) against ours")
+        report.section("Comparison with paper Table 6", id="table6", level=3)
+        report.paragraph(_table6_text(study))
+        _comparison_section(report, comparison, 6, unit=None, percent=False,
+                            caption="Paper Table 6 (vibration ranges, m and rad) against ours")
+
+        report.section("Safe-operation map", id="safe-map")
+        report.paragraph(_safe_text(study, safe_rows))
+        report.figure(_safe_figure(study), "Spindle speeds at which every translation amplitude "
+                      "stays within the limit (forced vibration), per configuration", dpi=_DPI)
+        safe_table = tables["safe_map"]
+        distinct = {milling.operations[o] for o in _distinct_cuts(study)}
+        shown_rows = [r for r in safe_table.rows if r["operation"] in distinct]
+        _show(report, safe_table, ["configuration", "operation", "safe_fraction_forced",
+                                   "safe_fraction", "n_bands_forced", "safe_above"],
+              rows=shown_rows,
+              headers={"safe_fraction_forced": "safe, forced vibration",
+                       "safe_fraction": "safe, with chatter", "n_bands_forced": "safe bands",
+                       "safe_above": "safe above"},
+              units={"safe_fraction_forced": "%", "safe_fraction": "%", "safe_above": "rpm"},
+              scale={"safe_fraction_forced": 100.0, "safe_fraction": 100.0},
+              formats={"safe_fraction_forced": ".1f", "safe_fraction": ".1f",
+                       "safe_above": ".0f"},
+              caption="Share of the spindle-speed range that is safe (every cut and the bands: "
+              "safe_map.csv, safe_bands.csv)")
+
+        if milling.lobes is not None:
+            report.section("Chatter stability", id="chatter")
+            report.paragraph("Regenerative chatter at the tool point from the platform's "
+                             "tool-point receptance (zero-order method of Altintas and Budak, "
+                             "rigid tool), for the stiffest and the softest configuration; "
+                             "dashed: the cuts' axial depths.")
+            for index in sketch:
+                report.figure(_lobes_figure(study, index), "Stability limit against spindle "
+                              f"speed, configuration {study.configurations[index].number}",
+                              dpi=_DPI)
+            chatter = tables["chatter"]
+            _show(report, chatter, ["configuration", "operation", "axial_depth", "critical_depth",
+                                    "stable_fraction"],
+                  rows=[r for r in chatter.rows if r["operation"] in distinct],
+                  headers={"axial_depth": "cut depth", "critical_depth": "absolute stable depth",
+                           "stable_fraction": "stable share"},
+                  units={"axial_depth": "mm", "critical_depth": "mm", "stable_fraction": "%"},
+                  scale={"axial_depth": _MM, "critical_depth": _MM, "stable_fraction": 100.0},
+                  formats={"axial_depth": ".3g", "critical_depth": ".3g",
+                           "stable_fraction": ".1f"},
+                  caption="Chatter limits at the tool point")
 
     report.section("Machine-readable outputs", id="outputs")
     report.paragraph("Beside this file: every table as CSV (header 'name [unit]') and JSON "
@@ -367,12 +377,15 @@ def _write_data(study: PlatformStudy, folder: Path, tables: Mapping[str, _Table]
                 inputs: Sequence[str | Path]) -> dict[str, str]:
     digests = {}
     for name in TABLES:
+        if name not in tables:
+            continue
         table = tables[name]
         for suffix, text in (("json", table.to_json()), ("csv", table.to_csv())):
             atomic_write_text(folder / f"{name}.{suffix}", text, inputs=inputs)
             digests[f"{name}.{suffix}"] = _sha256(text)
-    uff = write_uff_frf(study.harmonic.frf, folder / UFF_NAME, inputs=inputs)
-    digests[UFF_NAME] = _sha256(uff.read_bytes())
+    if study.harmonic is not None:
+        uff = write_uff_frf(study.harmonic.frf, folder / UFF_NAME, inputs=inputs)
+        digests[UFF_NAME] = _sha256(uff.read_bytes())
     return digests
 
 
