@@ -91,7 +91,7 @@ def _dynamics(args: argparse.Namespace, configurations: list[TableConfiguration]
     for configuration in configurations:
         model = PlatformModel.at_pose(inputs.geometry, configuration.pose, inputs.pods[0],
                                       inputs.inertia_of(configuration.mass),
-                                      mass_form=args.mass_form)
+                                      mass_form=args.mass_form, extrapolate=args.extrapolate)
         dynamics.append(PlatformDynamics.from_model(model, tool_point=point,
                                                     label=configuration.label))
     return dynamics, inputs

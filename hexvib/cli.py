@@ -39,8 +39,8 @@ from modalid.io.atomic import atomic_write_text
 from modalid.io.podtable import read_podtable_csv
 from modalid.podtable import PodTable
 
-__all__ = ["COMMANDS", "ModelInputs", "add_model_arguments", "build_parser", "main",
-           "model_inputs"]
+__all__ = ["COMMANDS", "ModelInputs", "add_model_arguments", "add_pod_range_arguments",
+           "build_parser", "main", "model_inputs"]
 
 _MM = 1e-3
 
@@ -81,11 +81,23 @@ def add_model_arguments(parser: argparse.ArgumentParser, *, single_pose: bool = 
                         help="pod table CSV (default: the bundled paper Table 1)")
     parser.add_argument("--geometry", type=Path, metavar="FILE",
                         help="geometry TOML / JSON (default: the paper's Appendix 1)")
+    add_pod_range_arguments(parser)
     parser.add_argument("--mass-form", choices=("rigid_body", "paper"), default="paper",
                         help="M_V block-diagonal as eq. (10) ('paper', default) or with the "
                              "translation-rotation coupling of an offset mass centre "
                              "('rigid_body')")
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
+
+
+def add_pod_range_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--extrapolate`` and ``--constant-pods``: what to do beyond the tested pod lengths."""
+    parser.add_argument("--extrapolate", action="store_true",
+                        help="compute poses whose pod lengths are outside the pod table's "
+                             "tested range by continuing its law beyond the end rows (1/K_T "
+                             "and C_T linear in L), marked as extrapolated; default: such "
+                             "poses are reported and not computed")
+    parser.add_argument("--constant-pods", action="store_true",
+                        help="use a one-row pod table's K_T and C_T at every pod length")
 
 
 @dataclass(frozen=True)
@@ -112,6 +124,13 @@ def model_inputs(args: argparse.Namespace) -> ModelInputs:
     if pod_files:
         pods = tuple(read_podtable_csv(path) for path in pod_files)
         files.extend(pod_files)
+        if getattr(args, "constant_pods", False):
+            for path, table in zip(pod_files, pods, strict=True):
+                if table.n_rows != 1:
+                    raise HexvibInputError(
+                        f"{path}: --constant-pods needs a one-row pod table; this one has "
+                        f"{table.n_rows} rows ({table.range_text})")
+            pods = tuple(table.as_constant() for table in pods)
     else:
         pods = (read_podtable_csv(dataset_path("paper_table1.csv")),)
     if args.inertia is not None:
@@ -146,7 +165,8 @@ def _single_model(args: argparse.Namespace) -> tuple[PlatformModel, ModelInputs]
     _check_mass(args.mass, inputs.geometry)
     pose = Pose.from_mm_deg(*args.pose)
     model = PlatformModel.at_pose(inputs.geometry, pose, inputs.pods[0],
-                                  inputs.inertia_of(args.mass), mass_form=args.mass_form)
+                                  inputs.inertia_of(args.mass), mass_form=args.mass_form,
+                                  extrapolate=args.extrapolate)
     return model, inputs
 
 
@@ -322,8 +342,10 @@ def _run_sweep(args: argparse.Namespace) -> int:
         z=_range(args.z, z_default / _MM, _MM),
         rx=_range(args.rx, 0.0, deg), ry=_range(args.ry, 0.0, deg), rz=_range(args.rz, 0.0, deg),
         masses=masses, inertia=inputs.inertia_of, mass_form=args.mass_form,
+        extrapolate=args.extrapolate,
     )
     summary = _sweep_summary(result)
+    problems = _sweep_problems(result)
     if args.output is not None:
         if args.output.suffix.lower() != ".csv":
             raise HexvibInputError(f"{args.output}: sweep --output must end in .csv")
@@ -333,9 +355,13 @@ def _run_sweep(args: argparse.Namespace) -> int:
                             "rx": "deg", "ry": "deg", "rz": "deg"}
         if args.output is not None:
             summary["output"] = str(args.output)
+        summary["problems"] = problems
         print(json.dumps(summary, indent=2))
-        return 0
-    print(f"{summary['n_points']} grid points, {summary['n_valid']} inside the workspace")
+        return 1 if problems else 0
+    print(f"{summary['n_points']} grid points, {summary['n_valid']} computed")
+    if summary["n_extrapolated"]:
+        print(f"  {summary['n_extrapolated']:>8} computed with pod values extrapolated beyond "
+              "the tested range (--extrapolate)")
     for code, count in summary["status"].items():
         print(f"  {count:>8} {code}")
     for label, band in summary["frequency_range"].items():
@@ -343,7 +369,25 @@ def _run_sweep(args: argparse.Namespace) -> int:
             print(f"  {label:>10}: {band[0]:8.2f} .. {band[1]:8.2f} Hz")
     if args.output is not None:
         print(f"wrote {args.output}")
-    return 0
+    for line in problems:
+        print(f"hexvib: {line}", file=sys.stderr)
+    return 1 if problems else 0
+
+
+def _sweep_problems(result: Any) -> list[str]:
+    """Why a sweep ran only in part: pods outside a table's tested range, or nothing computed."""
+    problems = []
+    for index, table in enumerate(result.pod_tables):
+        outside = int(np.sum(result.status[index] == 2))
+        if outside:
+            hint = ("pass --constant-pods to use the one-row table at every length"
+                    if table.n_rows == 1 else "pass --extrapolate to extrapolate by the pod "
+                    "table's law")
+            problems.append(f"{outside} grid points have pod lengths outside the tested range "
+                            f"{table.range_text} of pod table {index}: not computed ({hint})")
+    if not np.any(result.valid):
+        problems.append("no grid point could be computed (see the status counts)")
+    return problems
 
 
 def _sweep_summary(result: Any) -> dict[str, Any]:
@@ -354,6 +398,7 @@ def _sweep_summary(result: Any) -> dict[str, Any]:
         ranges[label.value] = [float(finite.min()), float(finite.max())] if finite.size else None
     status = {STATUS_CODES[code]: int(np.sum(result.status == code)) for code in STATUS_CODES}
     return {"n_points": int(result.status.size), "n_valid": int(np.sum(result.valid)),
+            "n_extrapolated": int(np.sum(result.extrapolated)),
             "status": status, "frequency_range": ranges, "settings": dict(result.settings)}
 
 
@@ -362,7 +407,7 @@ def _sweep_csv(result: Any) -> str:
     buffer.write(f"# hexvib sweep; status codes: {STATUS_CODES}\n")
     writer = csv.writer(buffer, lineterminator="\n")
     header = ["pods", "mass [kg]", "x [mm]", "y [mm]", "z [mm]", "rx [deg]", "ry [deg]",
-              "rz [deg]", "status"]
+              "rz [deg]", "status", "extrapolated"]
     header += [f"f_{r + 1} [Hz]" for r in range(6)] + [f"label_{r + 1}" for r in range(6)]
     header += [f"zeta_{r + 1} [1]" for r in range(6)]
     writer.writerow(header)
@@ -372,6 +417,7 @@ def _sweep_csv(result: Any) -> str:
                        zip(result.axes, index, scales, strict=True)]
         row = [int(coordinates[0]), *(f"{v:.10g}" for v in coordinates[1:])]
         row.append(int(result.status[index]))
+        row.append(int(result.extrapolated[index]))
         row += [f"{v:.6f}" for v in result.f_n[index]]
         row += list(result.labels[index])
         row += [f"{v:.6g}" for v in result.zeta[index]]
@@ -420,13 +466,15 @@ def _run_main(args: argparse.Namespace) -> int:
     from hexvib.run import run_main_job
     from hexvib.study import StudySettings
 
-    result = run_main_job(args.manifest, args.output, settings=StudySettings(fast=args.fast),
-                          log=print, progress=_progress_bar())
+    result = run_main_job(args.manifest, args.output,
+                          settings=StudySettings(fast=args.fast, extrapolate=args.extrapolate),
+                          constant_pods=args.constant_pods, log=print,
+                          progress=_progress_bar())
     print(f"done in {result.seconds:.1f} s: {len(result.campaign.tests)} pod tests "
           f"({len(result.campaign.failed)} failed); report: {result.folder / 'index.html'}")
     if not result.ok:
-        print(f"hexvib: error: the run is incomplete (see {result.folder / 'index.html'})",
-              file=sys.stderr)
+        print(f"hexvib: error: the run is incomplete ({len(result.problems)} problems, listed "
+              f"above and in {result.folder / 'index.html'})", file=sys.stderr)
         return 1
     return 0
 
@@ -441,6 +489,7 @@ def _register_run(subparsers: Any) -> None:
     parser.add_argument("--fast", action="store_true",
                         help="coarser spindle-speed grid (25 rpm; resonance speeds are still "
                              "added) for a quick look")
+    add_pod_range_arguments(parser)
     parser.set_defaults(func=_run_main)
 
 COMMANDS: list[tuple[str, Callable[[Any], None]]] = [

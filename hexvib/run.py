@@ -11,7 +11,12 @@ write everything under ``reports/<campaign>/``:
 
 The folder is built in a temporary sibling and swapped in whole, so an earlier report is
 never left half-written. A campaign with failing tests still yields a report of what
-succeeded (failures shown) and the job exits non-zero.
+succeeded (failures shown) and the job exits non-zero; so does one whose pod table does not
+cover every pose of the study (:mod:`hexvib.study`, "Pod-table coverage": those poses are
+listed and left out, or extrapolated with ``--extrapolate``), and one whose platform study
+cannot run at all (no test succeeded, or a one-row table without ``--constant-pods``): the
+identification report and its outputs are written in every case, with the reasons in
+:attr:`MainJobResult.problems` and on the index page.
 """
 
 from __future__ import annotations
@@ -24,12 +29,15 @@ from pathlib import Path
 
 from modalid_datasets import dataset_path
 
+from hexvib.errors import HexvibError
 from hexvib.report import write_platform_report
 from hexvib.study import PlatformStudy, StudySettings, run_platform_study
 from modalid.campaign import CampaignResult, run_campaign
+from modalid.errors import ModalidError
 from modalid.io.atomic import atomic_directory
 from modalid.io.results import package_versions
 from modalid.manifest import read_manifest
+from modalid.podtable import PodTable
 from modalid.report.html import HtmlReport
 from modalid.report.identification import write_campaign_outputs
 
@@ -55,23 +63,28 @@ class MainJobResult:
     campaign : CampaignResult
         The identification of every pod test.
     study : PlatformStudy or None
-        The platform study (None when no pod table could be built).
+        The platform study (None when it could not run: see ``problems``).
     seconds : float
         Wall time of the job [s].
+    problems : tuple of str
+        What failed or was left out, one line each (failed tests, why no platform study,
+        poses outside the tested pod range, extrapolated poses), in command-line terms.
     """
 
     folder: Path
     campaign: CampaignResult
     study: PlatformStudy | None
     seconds: float
+    problems: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:
-        """Whether every test was identified and the platform study ran."""
-        return self.campaign.ok and self.study is not None
+        """Whether every test was identified and the platform study computed everything."""
+        return self.campaign.ok and self.study is not None and self.study.complete
 
 
-def _index(result: CampaignResult, study: PlatformStudy | None, seconds: float) -> HtmlReport:
+def _index(result: CampaignResult, study: PlatformStudy | None,
+           flags: list[tuple[str, str]], seconds: float) -> HtmlReport:
     report = HtmlReport(f"Hexapod table vibration study: {result.manifest.name}",
                         subtitle=result.manifest.description or None)
     report.section("Reports", id="reports")
@@ -84,9 +97,6 @@ def _index(result: CampaignResult, study: PlatformStudy | None, seconds: float) 
     report.links(links)
     report.paragraph("Beside each report: its tables as CSV and JSON (with units) and the FRFs "
                      "as UFF 58.")
-    flags = [("error", f"test {t.spec.id}: {t.error}") for t in result.failed]
-    if study is None:
-        flags.append(("error", f"no platform study: {result.pod_table_error}"))
     report.flags(flags or [("ok", "every stage succeeded")], caption="Status")
     report.section("Pod table used by the platform model", id="pod-table")
     if result.pod_table is not None:
@@ -111,6 +121,7 @@ def run_main_job(
     output: str | Path = "reports",
     *,
     settings: StudySettings | None = None,
+    constant_pods: bool = False,
     log: Log | None = None,
     progress: StageProgress | None = None,
 ) -> MainJobResult:
@@ -123,7 +134,10 @@ def run_main_job(
     output : path
         Folder under which ``<campaign>/`` is written (default ``reports``).
     settings : StudySettings, optional
-        Platform-study settings (default: the full study).
+        Platform-study settings (default: the full study); ``extrapolate=True`` there is
+        the command line's ``--extrapolate``.
+    constant_pods : bool
+        Use a one-row pod table's K_T and C_T at every pod length (``--constant-pods``).
     log : callable, optional
         ``log(line)`` for stage messages.
     progress : callable, optional
@@ -144,6 +158,7 @@ def run_main_job(
             progress("identification", done, total)
 
     result = run_campaign(campaign, progress=test_done)
+    flags = [("error", f"test {t.spec.id}: {t.error}") for t in result.failed]
     for test in result.tests:
         if test.ok:
             s = test.stiffness
@@ -158,17 +173,45 @@ def run_main_job(
     with atomic_directory(folder, inputs=inputs) as temporary:
         (temporary / "identification").mkdir()
         write_campaign_outputs(result, temporary / "identification")
-        if result.pod_table is not None:
+        pods, why = _study_pods(result, constant_pods)
+        if pods is not None:
             say("[2/3] platform study: Table 2 modes, workspace maps, Section 4 harmonic case, "
                 "milling sweeps")
-            study = run_platform_study(result.pod_table, settings=settings or StudySettings(),
-                                       progress=progress)
+            try:
+                study = run_platform_study(pods, settings=settings or StudySettings(),
+                                           progress=progress)
+            except (HexvibError, ModalidError) as err:
+                why = f"platform study failed: {' '.join(str(err).split())}"
+        if study is not None:
+            for note in study.coverage_notes():
+                say(f"      {note}")
+            flags.extend(("warning", note) for note in study.coverage_notes())
             say("[3/3] reports")
             (temporary / "platform").mkdir()
             write_platform_report(study, temporary / "platform",
                                   provenance={"pod table": "identification/pod_table.csv"})
         else:
-            say(f"[2/3] platform study skipped: {result.pod_table_error}")
+            flags.append(("error", f"no platform study: {why}"))
+            say(f"[2/3] no platform study: {why}" if pods is None else f"      {why}")
         seconds = time.perf_counter() - start
-        _index(result, study, seconds).write(temporary / "index.html")
-    return MainJobResult(folder, result, study, time.perf_counter() - start)
+        _index(result, study, flags, seconds).write(temporary / "index.html")
+    return MainJobResult(folder, result, study, time.perf_counter() - start,
+                         tuple(text for _, text in flags))
+
+
+def _study_pods(result: CampaignResult, constant_pods: bool) -> tuple[PodTable | None, str]:
+    """The pod table the platform study runs on, or None and why it cannot run."""
+    table = result.pod_table
+    if table is None:
+        return None, str(result.pod_table_error)
+    if constant_pods:
+        if table.n_rows != 1:
+            return None, (f"--constant-pods needs a one-row pod table; the campaign's has "
+                          f"{table.n_rows} rows ({table.range_text}): leave --constant-pods "
+                          "out to interpolate it")
+        return table.as_constant(), ""
+    if table.n_rows == 1:
+        return None, (f"the pod table has one row, at {table.range_text}, so K_T(L) and C_T(L) "
+                      "are known at one pod length only: pass --constant-pods to use them at "
+                      "every pod length")
+    return table, ""

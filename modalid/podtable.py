@@ -289,7 +289,7 @@ class PodTable:
         """The tested range for messages, for example ``"812.00-900.00 mm"``."""
         low, high = self.length_range
         if self.n_rows == 1:
-            return f"{low * 1e3:.2f} mm (one row)"
+            return f"{low * 1e3:.2f} mm"
         return f"{low * 1e3:.2f}-{high * 1e3:.2f} mm"
 
     def as_constant(self) -> PodTable:
