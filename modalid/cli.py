@@ -12,6 +12,7 @@ import json
 import sys
 import warnings
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -246,7 +247,8 @@ def _cmd_frf(args: argparse.Namespace) -> int:
                           progress=_progress_bar(path.name), **options)
             for path, record in zip(paths, records, strict=True)
         ]
-        frf = frf_from_spectra(average_spectra(spectra), estimator=args.estimator)
+        frf = replace(frf_from_spectra(average_spectra(spectra), estimator=args.estimator),
+                      pod_length=_common_pod_length(paths, records))
     written = write_frf(frf, Path(args.output), inputs=paths)
     band = _coherent_band(frf)
     low = "below 0.9 everywhere" if band is None else f"{band[0]:g}-{band[1]:g} Hz"
@@ -256,6 +258,22 @@ def _cmd_frf(args: argparse.Namespace) -> int:
         f"{frf.n_averages} averages, coherence >= 0.9 over {low}"
     )
     return 0
+
+
+def _common_pod_length(paths: list[Path], records: list[Any]) -> float | None:
+    """The pod length of runs averaged into one FRF; they must agree (or all have none)."""
+    lengths = {path: record.pod_length for path, record in zip(paths, records, strict=True)}
+    known = {path: length for path, length in lengths.items() if length is not None}
+    if not known:
+        return None
+    first = next(iter(known.values()))
+    if len(known) != len(lengths) or any(
+            abs(length - first) > 1e-9 for length in known.values()):
+        listed = ", ".join(f"{path.name} {'none' if length is None else f'{length * 1e3:.2f} mm'}"
+                           for path, length in lengths.items())
+        raise InputFileError(paths[0], "the records averaged into one FRF must be runs of one "
+                             f"test, at one pod length; their pod lengths: {listed}")
+    return first
 
 
 def _register_frf(sub: Any) -> None:
@@ -291,6 +309,10 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 
     path = Path(args.frf)
     frf = read_frf(path)
+    if args.pod_length is not None:
+        if not (np.isfinite(args.pod_length) and args.pod_length > 0):
+            raise InputFileError(path, f"--pod-length must be > 0 mm, got {args.pod_length:g}")
+        frf = replace(frf, pod_length=args.pod_length * 1e-3)
     band = (args.band[0], args.band[1])
     if args.method in ("lscf", "plscf"):
         orders = tuple(range(args.orders[0], args.orders[1] + 1, 2 if args.orders[0] % 2 == 0
@@ -313,10 +335,13 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         if mode.output.quantity.is_motion and mode.output.quantity.value in (
             "displacement", "velocity", "acceleration"
         ):
-            stiffness = [pod_stiffness(frf, mode)]
+            stiffness = [pod_stiffness(frf, mode, pod_length=frf.pod_length)]
         payload = modes_to_dict(modes, stiffness)
     payload["source"] = {"file": str(path), "sha256": frf.source.sha256 if frf.source else None,
                          "band": list(band), "method": args.method}
+    if frf.pod_length is not None:
+        origin = "--pod-length" if args.pod_length is not None else path.name
+        print(f"pod length {frf.pod_length * 1e3:.2f} mm (from {origin})")
     for mode_dict in payload["modes"]:
         line = f"f_n {mode_dict['f_n']:.6g} Hz  zeta {mode_dict['zeta']:.5g}"
         if mode_dict.get("k_static") is not None:
@@ -337,6 +362,9 @@ def _register_fit(sub: Any) -> None:
                      choices=("sdof", "circle", "halfpower", "peak", "lscf", "plscf"))
     fit.add_argument("--orders", nargs=2, type=int, default=(2, 40), metavar=("MIN", "MAX"),
                      help="model orders of the LSCF stabilization chart")
+    fit.add_argument("--pod-length", type=float, metavar="MM",
+                     help="pod length of the test [mm]: labels K_St / C in the output (they "
+                          "do not depend on it); default: the FRF file's pod_length, if any")
     fit.add_argument("--output-channel", metavar="NAME", help="FRF output to fit (SDOF)")
     fit.add_argument("--input-channel", metavar="NAME", help="FRF input to fit (SDOF)")
     fit.add_argument("--output", "-o", metavar="modes.json", help="write the modes as JSON")

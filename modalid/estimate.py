@@ -150,7 +150,8 @@ def estimate_frf(
         progress=progress,
     )
     parent = getattr(record, "source", None)
-    return _frf(spectra, estimator, quantity, parent, reuse_spectra=True)
+    return _frf(spectra, estimator, quantity, parent, reuse_spectra=True,
+                pod_length=getattr(record, "pod_length", None))
 
 
 def frf_from_spectra(
@@ -188,6 +189,7 @@ def _frf(
     parent: Source | None,
     *,
     reuse_spectra: bool,
+    pod_length: float | None = None,
 ) -> FRF:
     """:func:`frf_from_spectra`; with ``reuse_spectra`` (spectra nobody else holds, as in
     :func:`estimate_frf`) one-input H1 and coherence overwrite ``gfx`` and ``gxx``."""
@@ -238,6 +240,7 @@ def _frf(
         n_averages=spectra.n_averages,
         window_decay_rate=settings.decay_rate,
         source=Source(settings=source_settings, parents=() if parent is None else (parent,)),
+        pod_length=pod_length,
     )
 
 

@@ -78,6 +78,9 @@ class FRF:
         of a mode at ``omega_n``; fits remove it.
     source : Source, optional
         Provenance: input records and estimation settings.
+    pod_length : float, optional
+        Pod length of the test the FRF was measured at [m], > 0 (from the record, kept by
+        the UFF and CSV FRF files).
     """
 
     freq: NDArray[np.float64]
@@ -90,6 +93,7 @@ class FRF:
     n_averages: int | None = None
     window_decay_rate: float = 0.0
     source: Source | None = None
+    pod_length: float | None = None
 
     def __post_init__(self) -> None:
         freq = as_float_array(self.freq, "freq", ndim=1)
@@ -135,6 +139,9 @@ class FRF:
             object.__setattr__(self, "coherence", coherence)
         if not np.isfinite(self.window_decay_rate) or self.window_decay_rate < 0:
             raise ValueError(f"window_decay_rate must be >= 0, got {self.window_decay_rate}")
+        if self.pod_length is not None and not (np.isfinite(self.pod_length)
+                                                and self.pod_length > 0):
+            raise ValueError(f"pod_length must be > 0 m, got {self.pod_length}")
 
     # -- axes ---------------------------------------------------------------------------
     @property

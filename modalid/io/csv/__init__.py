@@ -49,6 +49,7 @@ FRF layout
     # estimator: H1
     # n_averages: 31
     # window_decay_rate: 0.0 1/s
+    # pod_length: 0.7602 m
     # output acc1: quantity=acceleration; node=3; direction=+Z
     # input force: quantity=force; node=1; direction=+Z
     freq [Hz],acc1/force re [m/s^2/N],acc1/force im [m/s^2/N],coherence acc1 [1]

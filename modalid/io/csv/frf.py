@@ -17,6 +17,7 @@ from modalid.io._common import (
     check_finite,
     format_tokens,
     parse_frequency,
+    parse_value,
     require_file,
     source_files,
     split_number_unit,
@@ -181,7 +182,9 @@ def read_csv_frf(path: str | Path) -> FRF:
         n_averages = int(entries["n_averages"]) if "n_averages" in entries else None
         decay = (split_number_unit(entries["window_decay_rate"])[0]
                  if "window_decay_rate" in entries else 0.0)
-    except ValueError as err:
+        pod_length = (parse_value(entries["pod_length"], Quantity.DISPLACEMENT,
+                                  default_unit="m") if "pod_length" in entries else None)
+    except (ValueError, UnitError) as err:
         raise InputFileError(path, f"bad header value: {err}") from err
     return FRF(
         freq=freq,
@@ -194,6 +197,7 @@ def read_csv_frf(path: str | Path) -> FRF:
         n_averages=n_averages,
         window_decay_rate=decay,
         source=Source.from_file(path),
+        pod_length=pod_length,
     )
 
 
@@ -245,6 +249,8 @@ def write_csv_frf(
     if frf.n_averages is not None:
         lines.append(f"# n_averages: {frf.n_averages}")
     lines.append(f"# window_decay_rate: {frf.window_decay_rate!r} 1/s")
+    if frf.pod_length is not None:
+        lines.append(f"# pod_length: {frf.pod_length!r} m")
     for kind, channels in (("output", frf.outputs), ("input", frf.inputs)):
         for channel in channels:
             _check_writable_name(channel.name, path)

@@ -25,6 +25,7 @@ from modalid.io.uff.fields import (
     _dof_name,
     _function,
     _label,
+    _pod_length,
     _tokens,
     _unit_factors,
     _unit_of,
@@ -104,7 +105,8 @@ def read_uff_frf(path: str | Path) -> FRF:
         accelerance) from the units of the sets; outputs / inputs named by the ``response=``
         / ``reference=`` tokens, else ``<node><direction>`` of record 6; coherence when
         every output has one coherence set (ordinary, with one input, or marked
-        ``coherence=multiple``).
+        ``coherence=multiple``); the pod length [m] from a ``pod_length=`` token of the
+        sets used (or of a dataset 151), which must agree.
 
     Raises
     ------
@@ -183,6 +185,8 @@ def read_uff_frf(path: str | Path) -> FRF:
             values[o, i] = pairs[(out_name, in_name)][1]
     coherence, coherence_sets = _read_coherence(sets58, outputs, inputs, freq, path)
     estimator, n_averages, decay = _frf_tokens(tokens_seen, path)
+    used = set(coherence_sets) | {index for index, _ in pairs.values()}
+    pod_length = _pod_length([(i, s) for i, s in sets58 if i in used], sets, path)
     return FRF(
         freq=freq,
         values=values,
@@ -196,6 +200,7 @@ def read_uff_frf(path: str | Path) -> FRF:
         source=Source.from_file(
             path, datasets=tuple(sorted([p[0] for p in pairs.values()] + coherence_sets))
         ),
+        pod_length=pod_length,
     )
 
 

@@ -211,7 +211,8 @@ def write_uff_frf(
     One set per output / input pair (outputs outer), then one coherence set per output.
     Record 6 holds the output node / direction as response and the input's as reference
     (nodes default to 1.. for outputs and 101.. for inputs); ID line 2 holds
-    ``response=<output>; reference=<input>``, ID line 4 ``estimator=..; n_averages=..``,
+    ``response=<output>; reference=<input>``, ID line 3 ``pod_length=<L> m`` when the FRF
+    has one (else ``NONE``), ID line 4 ``estimator=..; n_averages=..``,
     ID line 5 ``f0=.. Hz; df=.. Hz; window_decay_rate=.. 1/s``. The ordinate is the output's
     SI unit (specific type 8 / 11 / 12) over the input's (type 13), as sdypy-EMA expects.
     """
@@ -228,6 +229,8 @@ def write_uff_frf(
     if frf.n_averages is not None:
         info["n_averages"] = str(frf.n_averages)
     id4 = _id_line(format_tokens(info), "estimator")
+    id3 = "NONE" if frf.pod_length is None else format_tokens(
+        {"pod_length": f"{frf.pod_length!r} m"})
     for channel in (*frf.outputs, *frf.inputs):
         if any(c in channel.name for c in ";="):
             raise ChannelError(channel.name, "cannot be written in a UFF ID-line token "
@@ -244,7 +247,7 @@ def write_uff_frf(
                 ids=[description[:_ID_WIDTH],
                      _id_line(format_tokens({"response": out.name, "reference": inp.name}),
                               out.name),
-                     "NONE", id4, id5],
+                     id3, id4, id5],
                 response=dofs_out[o], reference=dofs_in[i],
                 data=np.array(frf.values[o, i], dtype=np.complex128), x=np.array(freq),
                 even=even, abscissa=abscissa,
@@ -261,7 +264,7 @@ def write_uff_frf(
             sets.append(_set58(
                 binary=binary, func_type=_COHERENCE, func_id=len(sets),
                 ids=[f"coherence {out.name}"[:_ID_WIDTH],
-                     _id_line(format_tokens(tokens), out.name), "NONE", id4, id5],
+                     _id_line(format_tokens(tokens), out.name), id3, id4, id5],
                 response=dofs_out[o],
                 reference=dofs_in[0] if frf.n_inputs == 1 else (0, 0),
                 data=np.array(frf.coherence[o], dtype=np.float64), x=np.array(freq),
