@@ -80,20 +80,36 @@ def _configurations(args: argparse.Namespace) -> list[TableConfiguration]:
     return [PAPER_CONFIGURATIONS[args.config - 1]]
 
 
-def _dynamics(args: argparse.Namespace, configurations: list[TableConfiguration]
-              ) -> tuple[list[PlatformDynamics], Any]:
+def _dynamics(args: argparse.Namespace, configurations: list[TableConfiguration],
+              skipped: list[str] | None = None) -> tuple[list[PlatformDynamics], Any]:
+    """Dynamics per configuration; with a ``skipped`` list, a configuration outside the
+    workspace or the pod table's tested range is listed there (one line) instead of raising,
+    as long as another one is computed."""
     from hexvib.cli import model_inputs
+    from hexvib.errors import WorkspaceError
     from hexvib.model import PlatformModel
+    from modalid.errors import ExtrapolationError
 
     inputs = model_inputs(args)
     point = None if args.tool_point is None else np.asarray(args.tool_point) * _MM
     dynamics = []
+    first_error: WorkspaceError | ExtrapolationError | None = None
     for configuration in configurations:
-        model = PlatformModel.at_pose(inputs.geometry, configuration.pose, inputs.pods[0],
-                                      inputs.inertia_of(configuration.mass),
-                                      mass_form=args.mass_form, extrapolate=args.extrapolate)
+        try:
+            model = PlatformModel.at_pose(inputs.geometry, configuration.pose, inputs.pods[0],
+                                          inputs.inertia_of(configuration.mass),
+                                          mass_form=args.mass_form,
+                                          extrapolate=args.extrapolate)
+        except (WorkspaceError, ExtrapolationError) as err:
+            if skipped is None:
+                raise
+            first_error = first_error or err
+            skipped.append(f"{configuration.label}: not computed: {' '.join(str(err).split())}")
+            continue
         dynamics.append(PlatformDynamics.from_model(model, tool_point=point,
                                                     label=configuration.label))
+    if not dynamics and first_error is not None:
+        raise first_error
     return dynamics, inputs
 
 
@@ -277,7 +293,8 @@ def _run_map(args: argparse.Namespace) -> int:
         if bad:
             raise MillingInputError(f"--config must be 1..6 (Table 2), got {bad}")
         configurations = [PAPER_CONFIGURATIONS[n - 1] for n in (args.config or range(1, 7))]
-    dynamics, inputs = _dynamics(args, configurations)
+    skipped: list[str] = []
+    dynamics, inputs = _dynamics(args, configurations, skipped)
     sweep = sweep_spindle_speed(dynamics, operations, tuple(args.rpm))
     table = resonance_table(dynamics, operations, (args.rpm[0], args.rpm[1]))
     chatter = None
@@ -313,6 +330,7 @@ def _run_map(args: argparse.Namespace) -> int:
                                  for c, d in enumerate(dynamics)},
         "chatter_critical_depth": None if lobes is None else {
             d.label: lobes[c][0].critical_depth for c, d in enumerate(dynamics)},
+        "not_computed": skipped,
         "units": {**_UNITS, "table5_tooth_frequency_ranges": "Hz",
                   "table6_vibration_ranges": "m (u_*), rad (theta_*)", "safe_fraction": "1",
                   "forced_safe_fraction": "1"},
@@ -360,7 +378,7 @@ def _run_map(args: argparse.Namespace) -> int:
         report["output"] = str(folder)
     if args.json:
         _write(json.dumps(report, indent=2))
-        return 0
+        return _skipped_exit(skipped)
     _write(f"{len(dynamics)} configurations x {len(operations)} cuts x "
            f"{sweep.spindle_speed_rpm.size} speeds; limit {args.limit:g} m")
     _write("Table 6 analogue, largest amplitude over speed, min..max over configurations:")
@@ -374,7 +392,14 @@ def _run_map(args: argparse.Namespace) -> int:
             for o, op in enumerate(sweep.operations)))
     if args.output is not None:
         _write(f"wrote tables and figures to {args.output}")
-    return 0
+    return _skipped_exit(skipped)
+
+
+def _skipped_exit(skipped: list[str]) -> int:
+    """Exit code of a map that left configurations out (1, each named on stderr) or not (0)."""
+    for line in skipped:
+        sys.stderr.write(f"hexvib: {line}\n")
+    return 1 if skipped else 0
 
 
 def add_milling_parsers(subparsers: Any) -> None:
