@@ -68,7 +68,7 @@ class FrequencyMap:
         Geometry name, mass form and inertia descriptions used.
     extrapolated : ndarray of bool, shape (*grid), optional
         True where a valid point has a pod outside its table's tested range, its K_T / C_T
-        extrapolated (module notes); default all False.
+        extrapolated (module notes); default (or empty) all False.
     """
 
     axis_names: tuple[str, ...]
@@ -80,11 +80,11 @@ class FrequencyMap:
     pod_tables: tuple[PodTable, ...]
     fixed: Mapping[str, float] = field(default_factory=dict)
     settings: Mapping[str, Any] = field(default_factory=dict)
-    extrapolated: NDArray[np.bool_] | None = None
+    extrapolated: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     def __post_init__(self) -> None:
         grid = tuple(np.size(axis) for axis in self.axes)
-        if self.extrapolated is None:
+        if np.size(self.extrapolated) == 0:
             object.__setattr__(self, "extrapolated", np.zeros(grid, dtype=bool))
         if len(self.axis_names) != len(self.axes):
             raise ValueError("one axis name per axis is needed")

@@ -98,6 +98,7 @@ def _mode_figure(study: PlatformStudy, index: int) -> Figure:
 
 
 def _harmonic_figure(study: PlatformStudy) -> Figure:
+    assert study.harmonic is not None  # called only when the study has it
     from hexvib.plot import plot_harmonic_response
 
     harmonic = study.harmonic
@@ -109,6 +110,7 @@ def _harmonic_figure(study: PlatformStudy) -> Figure:
 
 
 def _ranges_figure(study: PlatformStudy) -> Figure:
+    assert study.milling is not None  # called only when the study has it
     from hexvib.plot import plot_vibration_ranges
 
     milling = study.milling
@@ -128,6 +130,7 @@ def _ranges_figure(study: PlatformStudy) -> Figure:
 
 def _distinct_cuts(study: PlatformStudy) -> list[int]:
     """Cuts whose vibration differs from every earlier cut's (up = down milling at a_e = D)."""
+    assert study.milling is not None  # called only when the study has it
     amplitude = study.milling.sweep.amplitude
     kept: list[int] = []
     for o in range(amplitude.shape[1]):
@@ -138,6 +141,7 @@ def _distinct_cuts(study: PlatformStudy) -> list[int]:
 
 
 def _sweep_figure(study: PlatformStudy, index: int) -> Figure:
+    assert study.milling is not None  # called only when the study has it
     from hexvib.plot_milling import plot_spindle_sweep
 
     sweep = study.milling.sweep
@@ -151,6 +155,7 @@ def _sweep_figure(study: PlatformStudy, index: int) -> Figure:
 
 def _safe_figure(study: PlatformStudy) -> Figure:
     """Safe (green) and unsafe (red) spindle-speed bands per configuration, one panel per cut."""
+    assert study.milling is not None  # called only when the study has it
     from matplotlib.patches import Patch
 
     safe = study.milling.safe_map
@@ -184,6 +189,7 @@ def _safe_figure(study: PlatformStudy) -> Figure:
 
 
 def _lobes_figure(study: PlatformStudy, index: int) -> Figure:
+    assert study.milling is not None  # called only when the study has it
     from hexvib.plot_milling import plot_stability_lobes
 
     milling = study.milling

@@ -214,6 +214,7 @@ def _map_table(name: str, title: str, fmap: Any, axes: Sequence[str], prefix: st
 
 
 def _harmonic_peaks_table(study: PlatformStudy) -> _Table:
+    assert study.harmonic is not None  # called only when the study has it
     harmonic = study.harmonic
     rows = []
     for c, configuration in enumerate(study.configurations):
@@ -237,6 +238,7 @@ def _harmonic_peaks_table(study: PlatformStudy) -> _Table:
 
 
 def _harmonic_response_table(study: PlatformStudy) -> _Table:
+    assert study.harmonic is not None  # called only when the study has it
     harmonic = study.harmonic
     amplitude = harmonic.amplitude
     rows = []
@@ -253,6 +255,7 @@ def _harmonic_response_table(study: PlatformStudy) -> _Table:
 
 
 def _resonance_table(study: PlatformStudy) -> _Table:
+    assert study.milling is not None  # called only when the study has it
     milling = study.milling
     table = milling.resonances
     excited = table.excited(threshold=milling.resonance_threshold)
@@ -282,6 +285,7 @@ def _resonance_table(study: PlatformStudy) -> _Table:
 def _ranges_table(study: PlatformStudy, name: str, title: str, values: NDArray[np.float64],
                   unit_of: Sequence[str], extra: Any = None) -> _Table:
     """One row per cut, ``<dof>_min`` / ``<dof>_max`` columns (and ``extra(o, d)`` ones)."""
+    assert study.milling is not None  # called only when the study has it
     rows = []
     units: dict[str, str] = {"key": "text", "operation": "text"}
     for o, operation in enumerate(study.milling.operations):
@@ -302,6 +306,7 @@ _EXTRA_UNITS = {"min_configuration": "index", "max_configuration": "index",
 
 
 def _vibration_extra(study: PlatformStudy) -> Any:
+    assert study.milling is not None  # called only when the study has it
     sweep = study.milling.sweep
     worst = sweep.amplitude.max(axis=-1)  # (n_config, n_op, 6)
     at = sweep.spindle_speed_rpm[np.argmax(sweep.amplitude, axis=-1)]
@@ -321,6 +326,7 @@ def _bands(mask: NDArray[np.bool_], speeds: NDArray[np.float64]) -> list[tuple[f
 
 
 def _safe_tables(study: PlatformStudy) -> tuple[_Table, _Table]:
+    assert study.milling is not None  # called only when the study has it
     safe = study.milling.safe_map
     sweep = safe.sweep
     speeds = sweep.spindle_speed_rpm
@@ -358,6 +364,7 @@ def _safe_tables(study: PlatformStudy) -> tuple[_Table, _Table]:
 
 
 def _chatter_table(study: PlatformStudy) -> _Table:
+    assert study.milling is not None  # called only when the study has it
     milling = study.milling
     rows = []
     critical = milling.critical_depth

@@ -86,6 +86,7 @@ def _table3_text(study: PlatformStudy) -> str:
 
 
 def _table4_text(study: PlatformStudy) -> str:
+    assert study.harmonic is not None  # called only when the study has it
     harmonic = study.harmonic
     rows = {(r.quantity, r.statistic): r for r in study.comparison_of(4)}
     lateral_grid = [rows[("u_x", s)].ours for s in ("min", "max")]
@@ -119,6 +120,7 @@ def _table4_text(study: PlatformStudy) -> str:
 
 
 def _table5_text(study: PlatformStudy) -> str:
+    assert study.milling is not None  # called only when the study has it
     rows = {(r.quantity, r.statistic): r for r in study.comparison_of(5)}
     lateral = [float(m.frequency_of("x")) for m in study.modes]
     cuts = study.milling.conditions
@@ -148,6 +150,7 @@ def _table5_text(study: PlatformStudy) -> str:
 
 
 def _table6_text(study: PlatformStudy) -> str:
+    assert study.milling is not None  # called only when the study has it
     milling = study.milling
     ops = milling.operations
     ranges = milling.vibration_ranges
@@ -193,6 +196,7 @@ def _table6_text(study: PlatformStudy) -> str:
 
 
 def _safe_text(study: PlatformStudy, safe_rows: Sequence[Mapping[str, Any]]) -> str:
+    assert study.milling is not None  # called only when the study has it
     milling = study.milling
     limit = milling.safe_map.limit
     parts = []
