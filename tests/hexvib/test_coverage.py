@@ -302,3 +302,16 @@ def test_cli_map_reports_each_pose_left_out_and_computes_the_rest(tmp_path, caps
     assert [c["label"] for c in report["configurations"]] == ["middle, 40.6 kg"]
     assert "--extrapolate" in report["not_computed"][0]
     assert main([*base, "--config", "1", "3", "--pods", str(two), "--extrapolate"]) == 0
+
+
+@pytest.mark.slow
+def test_main_job_constant_pods_with_two_rows_keeps_the_identification(tmp_path, capsys):
+    manifest = _campaign(tmp_path, [(812.0, K0), (900.0, K1)])
+    out = tmp_path / "out"
+    assert main(["run", str(manifest), "--output", str(out), "--fast", "--constant-pods"]) == 1
+    folder = out / "coverage"
+    assert (folder / "identification" / "pod_table.csv").is_file()
+    assert not (folder / "platform").exists()
+    assert "--constant-pods needs a one-row pod table" in (
+        folder / "index.html").read_text()
+    assert "the run is incomplete" in capsys.readouterr().err
