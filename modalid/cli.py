@@ -11,6 +11,7 @@ import argparse
 import json
 import sys
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -252,7 +253,8 @@ def _cmd_frf(args: argparse.Namespace) -> int:
                           progress=_progress_bar(path.name), **options)
             for path, record in zip(paths, records, strict=True)
         ]
-        frf = frf_from_spectra(average_spectra(spectra), estimator=args.estimator)
+        frf = replace(frf_from_spectra(average_spectra(spectra), estimator=args.estimator),
+                      pod_length=_common_pod_length(paths, records))
     written = write_frf(frf, Path(args.output), inputs=paths)
     band = _coherent_band(frf)
     low = "below 0.9 everywhere" if band is None else f"{band[0]:g}-{band[1]:g} Hz"
@@ -262,6 +264,22 @@ def _cmd_frf(args: argparse.Namespace) -> int:
         f"{frf.n_averages} averages, coherence >= 0.9 over {low}"
     )
     return 0
+
+
+def _common_pod_length(paths: list[Path], records: list[Any]) -> float | None:
+    """The pod length of runs averaged into one FRF; they must agree (or all have none)."""
+    lengths = {path: record.pod_length for path, record in zip(paths, records, strict=True)}
+    known = {path: length for path, length in lengths.items() if length is not None}
+    if not known:
+        return None
+    first = next(iter(known.values()))
+    if len(known) != len(lengths) or any(
+            abs(length - first) > 1e-9 for length in known.values()):
+        listed = ", ".join(f"{path.name} {'none' if length is None else f'{length * 1e3:.2f} mm'}"
+                           for path, length in lengths.items())
+        raise InputFileError(paths[0], "the records averaged into one FRF must be runs of one "
+                             f"test, at one pod length; their pod lengths: {listed}")
+    return first
 
 
 def _register_frf(sub: Any) -> None:
@@ -335,6 +353,8 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         raise CommandLineError(
             f"--orders {args.orders[0]} {args.orders[1]}: need MIN <= MAX")
     frf = read_frf(path)
+    if args.pod_length is not None:
+        frf = replace(frf, pod_length=args.pod_length * 1e-3)
     if args.method in ("lscf", "plscf"):
         orders = tuple(range(args.orders[0], args.orders[1] + 1, 2 if args.orders[0] % 2 == 0
                              else 1))
@@ -356,10 +376,13 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         if mode.output.quantity.is_motion and mode.output.quantity.value in (
             "displacement", "velocity", "acceleration"
         ):
-            stiffness = [pod_stiffness(frf, mode)]
+            stiffness = [pod_stiffness(frf, mode, pod_length=frf.pod_length)]
         payload = modes_to_dict(modes, stiffness)
     payload["source"] = {"file": str(path), "sha256": frf.source.sha256 if frf.source else None,
                          "band": list(band), "method": args.method}
+    if frf.pod_length is not None:
+        origin = "--pod-length" if args.pod_length is not None else path.name
+        print(f"pod length {frf.pod_length * 1e3:.2f} mm (from {origin})")
     for mode_dict in payload["modes"]:
         line = f"f_n {mode_dict['f_n']:.6g} Hz  zeta {mode_dict['zeta']:.5g}"
         if mode_dict.get("k_static") is not None:
@@ -385,6 +408,9 @@ def _register_fit(sub: Any) -> None:
                      metavar=("MIN", "MAX"),
                      help="model orders [1] of the lscf / plscf stabilization chart, "
                           f"1 <= MIN <= MAX <= {_MAX_ORDER}; even MIN steps by 2, odd MIN by 1")
+    fit.add_argument("--pod-length", type=real(low=0.0, low_open=True, unit="mm"), metavar="MM",
+                     help="pod length of the test [mm]: labels K_St / C in the output (they "
+                          "do not depend on it); default: the FRF file's pod length, if any")
     fit.add_argument("--output-channel", metavar="NAME",
                      help="FRF output to fit (default: the only one; required when the FRF "
                           "has several)")

@@ -52,8 +52,8 @@ def _height_figure(study: PlatformStudy) -> Figure:
         plot_frequency_map(heights, fmap.f_n[m], mode_labels=fmap.labels[m], ax=ax,
                            reference=(ref_h, ref_f) if ref_h.size else None,
                            reference_label="paper Table 3 (analytical)",
-                           title=f"moving mass {mass:g} kg")
-        if m < masses.size - 1:
+                           marked=fmap.extrapolated[m], title=f"moving mass {mass:g} kg")
+        if m < masses.size - 1 and ax.get_legend() is not None:
             ax.get_legend().remove()
     return fig
 
@@ -68,8 +68,8 @@ def _payload_figure(study: PlatformStudy) -> Figure:
     for h, (ax, height) in enumerate(zip(axes, heights, strict=True)):
         plot_frequency_map(masses, fmap.f_n[:, h], mode_labels=fmap.labels[:, h], ax=ax,
                            x_label="moving mass", x_unit="kg", x_scale=1.0,
-                           title=f"Z = {height * _MM:g} mm")
-        if h < heights.size - 1:
+                           marked=fmap.extrapolated[:, h], title=f"Z = {height * _MM:g} mm")
+        if h < heights.size - 1 and ax.get_legend() is not None:
             ax.get_legend().remove()
     return fig
 
@@ -84,7 +84,7 @@ def _xy_figure(study: PlatformStudy) -> Figure:
     lowest = np.asarray(fmap.f_n)[..., 0]  # (x, y, z)
     for k, ax in enumerate(axes):
         plot_workspace_map(x, y, lowest[:, :, k].T, ax=ax, value_label="lowest f_n",
-                           title=f"Z = {z[k] * _MM:g} mm")
+                           marked=fmap.extrapolated[:, :, k].T, title=f"Z = {z[k] * _MM:g} mm")
     return fig
 
 
@@ -98,6 +98,7 @@ def _mode_figure(study: PlatformStudy, index: int) -> Figure:
 
 
 def _harmonic_figure(study: PlatformStudy) -> Figure:
+    assert study.harmonic is not None  # called only when the study has it
     from hexvib.plot import plot_harmonic_response
 
     harmonic = study.harmonic
@@ -109,6 +110,7 @@ def _harmonic_figure(study: PlatformStudy) -> Figure:
 
 
 def _ranges_figure(study: PlatformStudy) -> Figure:
+    assert study.milling is not None  # called only when the study has it
     from hexvib.plot import plot_vibration_ranges
 
     milling = study.milling
@@ -128,6 +130,7 @@ def _ranges_figure(study: PlatformStudy) -> Figure:
 
 def _distinct_cuts(study: PlatformStudy) -> list[int]:
     """Cuts whose vibration differs from every earlier cut's (up = down milling at a_e = D)."""
+    assert study.milling is not None  # called only when the study has it
     amplitude = study.milling.sweep.amplitude
     kept: list[int] = []
     for o in range(amplitude.shape[1]):
@@ -138,6 +141,7 @@ def _distinct_cuts(study: PlatformStudy) -> list[int]:
 
 
 def _sweep_figure(study: PlatformStudy, index: int) -> Figure:
+    assert study.milling is not None  # called only when the study has it
     from hexvib.plot_milling import plot_spindle_sweep
 
     sweep = study.milling.sweep
@@ -151,6 +155,7 @@ def _sweep_figure(study: PlatformStudy, index: int) -> Figure:
 
 def _safe_figure(study: PlatformStudy) -> Figure:
     """Safe (green) and unsafe (red) spindle-speed bands per configuration, one panel per cut."""
+    assert study.milling is not None  # called only when the study has it
     from matplotlib.patches import Patch
 
     safe = study.milling.safe_map
@@ -184,6 +189,7 @@ def _safe_figure(study: PlatformStudy) -> Figure:
 
 
 def _lobes_figure(study: PlatformStudy, index: int) -> Figure:
+    assert study.milling is not None  # called only when the study has it
     from hexvib.plot_milling import plot_stability_lobes
 
     milling = study.milling

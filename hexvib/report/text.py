@@ -64,7 +64,7 @@ def _table3_text(study: PlatformStudy) -> str:
 
     tilt_split = _span([abs(paper[(c, "around y")] / paper[(c, "around x")] - 1) * 100
                         for c, q in paper if q == "around x"], ".1f")
-    masses = sorted({c.mass for c in study.configurations})
+    masses = sorted({c.mass for c in study.configurations}) or [float("nan")]
     return (
         "Rows are matched to modes by label (dominant kinetic energy), not by position in the "
         "sorted list. The lateral (x, y) and vertical (z) modes do not depend on the platform "
@@ -86,6 +86,7 @@ def _table3_text(study: PlatformStudy) -> str:
 
 
 def _table4_text(study: PlatformStudy) -> str:
+    assert study.harmonic is not None  # called only when the study has it
     harmonic = study.harmonic
     rows = {(r.quantity, r.statistic): r for r in study.comparison_of(4)}
     lateral_grid = [rows[("u_x", s)].ours for s in ("min", "max")]
@@ -119,6 +120,7 @@ def _table4_text(study: PlatformStudy) -> str:
 
 
 def _table5_text(study: PlatformStudy) -> str:
+    assert study.milling is not None  # called only when the study has it
     rows = {(r.quantity, r.statistic): r for r in study.comparison_of(5)}
     lateral = [float(m.frequency_of("x")) for m in study.modes]
     cuts = study.milling.conditions
@@ -148,6 +150,7 @@ def _table5_text(study: PlatformStudy) -> str:
 
 
 def _table6_text(study: PlatformStudy) -> str:
+    assert study.milling is not None  # called only when the study has it
     milling = study.milling
     ops = milling.operations
     ranges = milling.vibration_ranges
@@ -193,6 +196,7 @@ def _table6_text(study: PlatformStudy) -> str:
 
 
 def _safe_text(study: PlatformStudy, safe_rows: Sequence[Mapping[str, Any]]) -> str:
+    assert study.milling is not None  # called only when the study has it
     milling = study.milling
     limit = milling.safe_map.limit
     parts = []
@@ -252,7 +256,8 @@ def _settings_text(study: PlatformStudy) -> dict[str, str]:
                    f"{cut['rpm_from_to_step'][1]:g} rpm step {cut['rpm_from_to_step'][2]:g} "
                    "+ resonance speeds; limit "
                    f"{cut['amplitude_limit_m'] * _MICRO:g} µm; chatter {cut['chatter']}",
-        "cutting coefficients": study.milling.conditions[0].coefficients.source,
+        "cutting coefficients": "no milling study" if study.milling is None else
+                                study.milling.conditions[0].coefficients.source,
         "inertia": "; ".join(dict.fromkeys(described["inertia"])),
         "mass form": described["mass_form"],
         "fast": str(described["fast"]),
