@@ -284,16 +284,17 @@ def test_main_job_with_constant_pods_and_a_failed_test(tmp_path):
 
 
 def test_cli_map_reports_each_pose_left_out_and_computes_the_rest(tmp_path, capsys):
-    base = ["map", "--masses", "40.6", "--rpm", "200", "20000", "500", "--no-chatter",
+    base = ["map", "--rpm", "200", "20000", "500", "--no-chatter",
             "--operations", "roughing-up", "--json"]
-    assert main([*base, "--heights", "700", "820", "950"]) == 1
+    assert main([*base, "--masses", "40.6", "--heights", "700", "820", "950"]) == 1
     captured = capsys.readouterr()
     report = json.loads(captured.out)
     assert [c["label"] for c in report["configurations"]] == ["Z 820 mm, 40.6 kg"]
     assert len(report["not_computed"]) == 2
     err = captured.err.strip().splitlines()
     assert len(err) == 2 and err[0].startswith("hexvib: Z 700 mm, 40.6 kg: not computed: pod")
-    assert main([*base, "--heights", "700"]) == 2  # nothing left to compute: the error
+    # nothing left to compute: the error
+    assert main([*base, "--masses", "40.6", "--heights", "700"]) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert line.startswith("hexvib: error: pod 1 length 751.48 mm")
     two = _pod_csv(tmp_path / "two.csv", [("a", 812, K0, C0), ("b", 900, K1, C1)])

@@ -77,10 +77,11 @@ def test_frf_then_fit_writes_the_pod_length(record, tmp_path, capsys):
     assert _modes(out)["pod_length"] == pytest.approx(0.9, rel=1e-15)
     assert _modes(out)["k_static"] == _modes(tmp_path / "modes.uff.json")["k_static"]
     assert "(from --pod-length)" in capsys.readouterr().out
-    assert main(["fit", str(tmp_path / "frf.uff"), "--band", "2200", "2800",
-                 "--pod-length", "-5"]) == 2
+    with pytest.raises(SystemExit) as stop:  # an argument error, as argparse exits
+        main(["fit", str(tmp_path / "frf.uff"), "--band", "2200", "2800", "--pod-length", "-5"])
+    assert stop.value.code == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
-    assert "--pod-length must be > 0 mm, got -5" in line
+    assert "--pod-length: must be a finite number > 0 [mm], got '-5'" in line
 
 
 def test_averaging_runs_at_different_pod_lengths_is_refused(record, tmp_path, capsys):
