@@ -34,7 +34,7 @@ from hexvib.report import write_platform_report
 from hexvib.study import PlatformStudy, StudySettings, run_platform_study
 from modalid.campaign import CampaignResult, run_campaign
 from modalid.errors import ModalidError
-from modalid.io.atomic import atomic_directory
+from modalid.io.atomic import atomic_directory, check_output_folder
 from modalid.io.results import package_versions
 from modalid.manifest import read_manifest
 from modalid.podtable import PodTable
@@ -151,6 +151,9 @@ def run_main_job(
     start = time.perf_counter()
     manifest_path = Path(manifest) if manifest is not None else bundled_manifest()
     campaign = read_manifest(manifest_path)
+    folder = Path(output) / campaign.name
+    inputs = [t.record for t in campaign.tests] + [campaign.path]
+    check_output_folder(folder, inputs)
     say(f"[1/3] identification: campaign '{campaign.name}', {len(campaign.tests)} pod tests")
 
     def test_done(test_id: str, done: int, total: int) -> None:
@@ -168,8 +171,6 @@ def run_main_job(
         else:
             say(f"      {test.spec.id:<10} FAILED: {test.error}")
     study = None
-    folder = Path(output) / campaign.name
-    inputs = [t.record for t in campaign.tests] + [campaign.path]
     with atomic_directory(folder, inputs=inputs) as temporary:
         (temporary / "identification").mkdir()
         write_campaign_outputs(result, temporary / "identification")

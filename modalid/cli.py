@@ -426,18 +426,19 @@ def identify_campaign(manifest_path: Path, output: Path, *, report: bool = True,
                       log: Callable[[str], None] = print) -> tuple[Any, Path]:
     """Run a campaign and write its outputs (and report) into ``output``, swapped in whole."""
     from modalid.campaign import run_campaign
-    from modalid.io.atomic import atomic_directory
+    from modalid.io.atomic import atomic_directory, check_output_folder
     from modalid.manifest import read_manifest
     from modalid.report.identification import write_campaign_outputs
 
     manifest = read_manifest(manifest_path)
+    inputs = [t.record for t in manifest.tests] + [manifest.path]
+    check_output_folder(output, inputs)
     log(f"identify: campaign '{manifest.name}', {len(manifest.tests)} tests")
 
     def progress(test_id: str, done: int, total: int) -> None:
         log(f"  [{done}/{total}] {test_id}")
 
     result = run_campaign(manifest, progress=progress)
-    inputs = [t.record for t in manifest.tests] + [manifest.path]
     with atomic_directory(output, inputs=inputs) as folder:
         write_campaign_outputs(result, folder, report=report)
     return result, output

@@ -15,6 +15,11 @@ swap is two renames, the old folder aside and then the new one in; a kill betwee
 the old folder under its hidden name, and the next write of the same output renames it back
 before anything else (so a reader may meet a moment without the folder, never a lost one).
 
+A folder is replaced only when this module made it: every folder it builds holds a marker
+file ``.modalid-output``, and an existing folder without it is refused unless it is empty, so
+``-o ~/Documents`` by mistake never deletes a folder of the user's (one made by a version
+without the marker must be removed by hand once).
+
 Temporaries are named ``.<name>.<pid>.<12 hex>.tmp`` (being written) and ``.<name>.<pid>.<12
 hex>.old`` (the previous folder, being removed), beside ``<name>``. A run killed part-way
 leaves them behind; the next write of the same output removes those of its own naming whose
@@ -39,12 +44,17 @@ from pathlib import Path
 
 from modalid.errors import OutputPathError
 
-__all__ = ["atomic_directory", "atomic_output", "atomic_write", "atomic_write_bytes",
-           "atomic_write_text", "check_output_path", "clean_stale_temporaries"]
+__all__ = ["MARKER", "atomic_directory", "atomic_output", "atomic_write", "atomic_write_bytes",
+           "atomic_write_text", "check_output_folder", "check_output_path",
+           "clean_stale_temporaries"]
 
 _AT_FDCWD = -100  # renameat2: paths relative to the working folder
 _RENAME_EXCHANGE = 2  # renameat2 flag: swap the two names atomically
 _TOKEN_HEX = 12
+MARKER = ".modalid-output"
+"""Name of the file that marks a folder as an output of :func:`atomic_directory`."""
+_MARKER_TEXT = ("This folder was written by modalid / hexvib and is replaced whole by the next "
+                "run that writes it.\n")
 
 
 def check_output_path(path: str | Path, inputs: Iterable[str | Path] = ()) -> Path:
@@ -307,7 +317,19 @@ def _swap_in(temporary: Path, target: Path) -> None:
     shutil.rmtree(old, ignore_errors=True)
 
 
-def _check_folder_target(target: Path, inputs: Iterable[str | Path]) -> None:
+def check_output_folder(path: str | Path, inputs: Iterable[str | Path] = ()) -> Path:
+    """The resolved output folder ``path`` if :func:`atomic_directory` may replace it.
+
+    Commands call it before a long computation, so that a folder that will be refused is
+    refused at once; :func:`atomic_directory` checks again when it starts.
+
+    Raises
+    ------
+    OutputPathError
+        If ``path`` is, or holds, one of ``inputs``, ``path`` or a folder above it is a file,
+        or ``path`` is a non-empty folder without the :data:`MARKER` file.
+    """
+    target = Path(path).resolve()
     for item in inputs:
         resolved = Path(item).resolve()
         if resolved == target or target in resolved.parents:
@@ -319,26 +341,33 @@ def _check_folder_target(target: Path, inputs: Iterable[str | Path]) -> None:
                 f"{target}: output folder {where} a file; refusing to replace it")
         if candidate.is_dir():
             break
+    if target.is_dir() and not (target / MARKER).is_file() and any(target.iterdir()):
+        raise OutputPathError(
+            f"{target}: output folder exists and was not written by modalid / hexvib (no "
+            f"{MARKER} file in it); refusing to replace it: choose a new or empty folder, or "
+            "remove it first")
+    return target
 
 
 @contextlib.contextmanager
 def atomic_directory(path: str | Path, *, inputs: Iterable[str | Path] = ()) -> Iterator[Path]:
     """Build a whole output folder in a temporary sibling, then swap it into place.
 
-    Yields the temporary folder (``.<name>.<pid>.<hex>.tmp``, mode 0777 less the umask); on
-    normal exit it takes the place of ``path`` atomically (see the module docstring) and the
-    folder it replaces is removed. On an exception the temporary folder is removed and
-    ``path`` is left as it was, so a report folder is never half-written. Temporaries of
-    earlier, killed runs are cleaned first (:func:`clean_stale_temporaries`).
+    Yields the temporary folder (``.<name>.<pid>.<hex>.tmp``, mode 0777 less the umask, holding
+    the :data:`MARKER` file); on normal exit it takes the place of ``path`` atomically (see the
+    module docstring) and the folder it replaces is removed. On an exception the temporary
+    folder is removed and ``path`` is left as it was, so a report folder is never
+    half-written. Temporaries of earlier, killed runs are cleaned first
+    (:func:`clean_stale_temporaries`).
 
     Raises
     ------
     OutputPathError
-        If ``path`` is, or holds, one of ``inputs``, or ``path`` or a folder above it is a
-        file (nothing is moved then).
+        If ``path`` is, or holds, one of ``inputs``, ``path`` or a folder above it is a file,
+        or ``path`` is a non-empty folder without the :data:`MARKER` file (nothing is moved
+        then).
     """
-    target = Path(path).resolve()
-    _check_folder_target(target, inputs)
+    target = check_output_folder(path, inputs)
     target.parent.mkdir(parents=True, exist_ok=True)
     clean_stale_temporaries(target)
     while True:
@@ -349,6 +378,7 @@ def atomic_directory(path: str | Path, *, inputs: Iterable[str | Path] = ()) -> 
         except FileExistsError:
             continue
     try:
+        (temporary / MARKER).write_text(_MARKER_TEXT, encoding="utf-8")
         yield temporary
     except BaseException:
         shutil.rmtree(temporary, ignore_errors=True)

@@ -11,6 +11,7 @@ import pytest
 from hexvib.cli import main
 from hexvib.run import bundled_manifest, run_main_job
 from hexvib.study import StudySettings
+from modalid.io.atomic import MARKER
 
 FAST = StudySettings(fast=True)
 DATA_SUFFIXES = (".json", ".csv")
@@ -85,6 +86,7 @@ def test_campaign_failing_halfway_still_reports_and_exits_nonzero(tmp_path, caps
     manifest.write_text(manifest.read_text().replace("pod_semi_open.uff", "lost.uff"))
     out = tmp_path / "reports"
     (out / "pod_campaign").mkdir(parents=True)
+    (out / "pod_campaign" / MARKER).write_text("an earlier output")
     (out / "pod_campaign" / "old.txt").write_text("earlier report")
     assert main(["run", str(manifest), "--output", str(out), "--fast"]) == 1
     folder = out / "pod_campaign"

@@ -11,7 +11,12 @@ import pytest
 
 from modalid.errors import OutputPathError
 from modalid.io import atomic
-from modalid.io.atomic import atomic_directory, atomic_write_text, clean_stale_temporaries
+from modalid.io.atomic import (
+    MARKER,
+    atomic_directory,
+    atomic_write_text,
+    clean_stale_temporaries,
+)
 
 HAS_EXCHANGE = atomic._renameat2() is not None
 
@@ -73,6 +78,7 @@ def _child(tmp_path, body):
 def _old_output(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
+    (out / MARKER).write_text("an earlier output")
     (out / "content").write_text("old")
     (out / "extra").write_text("only in the old folder")
     return out
@@ -185,3 +191,22 @@ def test_new_folder_mode_follows_umask(tmp_path):
     umask = os.umask(0)
     os.umask(umask)
     assert Path(tmp_path / "new").stat().st_mode & 0o777 == 0o777 & ~umask
+
+
+def test_a_folder_not_written_by_us_is_never_replaced(tmp_path):
+    mine = tmp_path / "documents"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("years of work")
+    with pytest.raises(OutputPathError, match=r"documents: output folder exists and was not "
+                       r"written by modalid"), atomic_directory(mine) as folder:
+        (folder / "report.html").write_text("new")
+    assert (mine / "thesis.tex").read_text() == "years of work"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["documents"]  # nothing left aside
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with atomic_directory(empty) as folder:
+        (folder / "report.html").write_text("new")
+    assert (empty / MARKER).is_file() and (empty / "report.html").read_text() == "new"
+    with atomic_directory(empty) as folder:  # our own folder: replaced whole
+        (folder / "second.html").write_text("again")
+    assert sorted(p.name for p in empty.iterdir()) == [MARKER, "second.html"]
