@@ -49,6 +49,7 @@ _VALUE_COLUMNS = ("pod_length", "f_n", "zeta", "k_t", "c_t")
 _STD_COLUMNS = ("f_n_std", "zeta_std", "k_t_std", "c_t_std")
 _REQUIRED = ("pod_length", "k_t", "c_t")
 _WRITTEN_BY = "pod table written by modalid.io.podtable"
+_WRITTEN_DIGITS = 12  # significant digits written: all a measurement holds, no float noise
 
 # column written, header unit, factor from SI to the written unit
 _WRITE = (
@@ -87,8 +88,18 @@ def _to_si(text: str, factor: float) -> float:
 
 
 def _from_si(value: float, factor: float) -> str:
-    """Decimal text of ``value * factor`` (inverse of :func:`_to_si` for ``1 / factor``)."""
-    return format((Decimal(repr(float(value))) * Decimal(repr(factor))).normalize(), "f")
+    """Decimal text of ``value * factor`` to :data:`_WRITTEN_DIGITS` significant digits.
+
+    The product is formed in decimal and rounded once (half to even), then written without
+    exponent and trailing zeros: ``0.7602000000000001`` m in a mm column is ``760.2``, not
+    ``760.2000000000001``. A value with at most 12 significant digits in the column's unit
+    is written exactly, so :func:`_to_si` reads it back bit for bit.
+    """
+    exact = Decimal(repr(float(value))) * Decimal(repr(factor))
+    if exact.is_zero():
+        return "0"
+    step = Decimal(1).scaleb(exact.adjusted() - _WRITTEN_DIGITS + 1)
+    return format(exact.quantize(step).normalize(), "f")
 
 
 def _parse_header(fields: list[str], path: Path, line: int) -> list[tuple[str, float]]:
@@ -228,9 +239,12 @@ def write_podtable_csv(
 ) -> Path:
     """Write ``table`` as CSV (mm, Hz, N/m, N s/m) that :func:`read_podtable_csv` reads back.
 
-    Values are written as the exact decimal of their shortest round-trip ``repr`` times the
-    unit factor, so a round trip is exact. The table's source file, if any, and ``inputs`` are
-    never overwritten.
+    Values are written in the column's unit, rounded to 12 significant digits and without
+    exponent (as the platform report's tables): binary noise of a unit
+    conversion (``760.2000000000001`` mm) is not written, every measured digit is. A value
+    with at most 12 significant digits in its column's unit reads back bit for bit, and a
+    table read from this file is written again byte for byte. The table's source file, if
+    any, and ``inputs`` are never overwritten.
     """
     present = [(name, unit, factor) for name, unit, factor in _WRITE
                if getattr(table, name) is not None]

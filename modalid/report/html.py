@@ -8,7 +8,13 @@ Tables carry machine-checkable values: a numeric cell with a row key gets
 ``data-key="<prefix>.<row>.<column>"`` and ``data-value="<repr of the SI value>"``, so a test
 can match what the reader sees against the JSON written beside the report (``repr`` of a
 float is the same text :mod:`json` writes). The display may be scaled (m -> mm) and rounded;
-``data-value`` is always the unscaled, unrounded value.
+``data-value`` is always the unscaled, unrounded value. A value shown with its standard
+deviation is rounded to match it (:func:`format_uncertainty`).
+
+Layout: every table sits in a container that scrolls horizontally when the table is wider
+than the page, so a narrow window never cuts a column; long file paths and digests wrap.
+Links (:meth:`HtmlReport.links`, :meth:`HtmlReport.data_files`, the ``nav`` bar) are
+relative paths, so a report folder can be moved or archived whole.
 
 Examples
 --------
@@ -39,7 +45,7 @@ import numpy as np
 from modalid.errors import OutputPathError
 from modalid.io.atomic import atomic_write_text
 
-__all__ = ["FlagLevel", "HtmlReport"]
+__all__ = ["FlagLevel", "HtmlReport", "format_uncertainty"]
 
 FlagLevel = Literal["ok", "info", "warning", "error"]
 _FLAG_LEVELS: tuple[str, ...] = ("ok", "info", "warning", "error")
@@ -47,6 +53,9 @@ _FLAG_TEXT = {"ok": "OK", "info": "Note", "warning": "Warning", "error": "Failed
 _ID = re.compile(r"^[A-Za-z][A-Za-z0-9_\-.:]*$")
 _EXPONENT = re.compile(r"^([-+]?[0-9.]+)e([-+]?)0*([0-9]+)$")
 _MISSING = "\u2014"  # em dash, shown for None / NaN
+_SCHEME_OR_ROOT = re.compile(r"^([a-zA-Z][a-zA-Z0-9+.-]*:|/|\\)")
+_LONG_PATH = re.compile(r"(?:[A-Za-z]:)?(?:[\\/][^\s\\/]+){3,}")  # 3 or more path parts
+_PATH_SHOWN = 2  # path components shown of a long path; the full path is the title
 
 Format = str | Callable[[Any], str]
 
@@ -72,13 +81,19 @@ nav.toc h2 { font-size: 1rem; margin: .2rem 0 .4rem; border: 0; }
 nav.toc ol { margin: 0; padding-left: 1.4rem; }
 nav.toc li { margin: .1rem 0; }
 a { color: var(--info); }
-table { border-collapse: collapse; margin: .4rem 0 1.2rem; font-size: .93rem; }
+nav.pages { font-size: .92rem; margin: 0 0 .8rem; color: var(--muted); }
+nav.pages a { margin-right: 1rem; }
+.table-wrap { max-width: 100%; overflow-x: auto; margin: .4rem 0 1.2rem; }
+table { border-collapse: collapse; margin: 0; font-size: .93rem; }
 caption { caption-side: top; text-align: left; font-weight: 600; padding: .2rem 0 .4rem; }
 th, td { border: 1px solid var(--rule); padding: .25rem .6rem; vertical-align: top; }
 th { background: var(--head); text-align: left; font-weight: 600; }
 th .unit { font-weight: 400; color: var(--muted); white-space: nowrap; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
 td.missing { color: var(--muted); text-align: center; }
+td.mono, .wrap { overflow-wrap: anywhere; }
+p.files { font-size: .92rem; }
+p.files a { margin-right: .6rem; white-space: nowrap; }
 table.kv th { width: 16rem; }
 figure { margin: .6rem 0 1.6rem; }
 figure img { display: block; max-width: 100%; height: auto; border: 1px solid #eef0f2; }
@@ -97,9 +112,10 @@ ul.flags li.error { border-color: var(--error); background: #fdecee; }
 ul.flags li.error .level { color: var(--error); }
 code, .mono { font-family: ui-monospace, "SFMono-Regular", Menlo, Consolas,
               "Liberation Mono", monospace; font-size: .88rem; word-break: break-all; }
-dl.prov { display: grid; grid-template-columns: max-content 1fr; gap: .15rem 1rem; }
-dl.prov dt { font-weight: 600; }
-dl.prov dd { margin: 0; }
+dl.prov { display: grid; grid-template-columns: fit-content(22rem) minmax(0, 1fr);
+          gap: .15rem 1rem; }
+dl.prov dt { font-weight: 600; overflow-wrap: anywhere; }
+dl.prov dd { margin: 0; overflow-wrap: anywhere; }
 footer { margin-top: 3rem; color: var(--muted); font-size: .85rem;
          border-top: 1px solid var(--rule); padding-top: .5rem; }
 @media print {
@@ -109,6 +125,7 @@ footer { margin-top: 3rem; color: var(--muted); font-size: .85rem;
   h2, h3, h4 { break-after: avoid; page-break-after: avoid; }
   figure, tr, ul.flags li { break-inside: avoid; page-break-inside: avoid; }
   thead { display: table-header-group; }
+  .table-wrap { overflow: visible; }
   nav.toc { break-after: page; page-break-after: always; }
 }
 """
@@ -176,6 +193,100 @@ def _default_format(number: float) -> str:
     return format(number, ".4g")
 
 
+def _fixed(number: float, decimals: int) -> str:
+    """``number`` rounded to ``decimals`` places (negative: to tens, hundreds ...), no -0."""
+    text = f"{number:.{decimals}f}" if decimals >= 0 else f"{round(number, decimals):.0f}"
+    return text.removeprefix("-") if set(text) <= set("-0.") else text
+
+
+def _uncertainty_parts(value: float, std: float, digits: int) -> tuple[str, str, int | None]:
+    """(value text, std text, power of ten or None) of :func:`format_uncertainty`."""
+    if not (math.isfinite(value) and math.isfinite(std)) or std < 0:
+        raise ValueError(f"cannot format {value!r} ± {std!r}: need finite numbers, std >= 0")
+    if digits < 1:
+        raise ValueError(f"digits must be >= 1, got {digits!r}")
+    size = max(abs(value), std)
+    power = None if size == 0 or 1e-3 <= size < 1e6 else math.floor(math.log10(size))
+    if power is not None:
+        value, std = value / 10.0**power, std / 10.0**power
+    if std == 0:
+        return _default_format(value), "0", power
+    leading = math.floor(math.log10(std))
+    decimals = digits - 1 - leading
+    if abs(round(std, decimals)) >= 10.0 ** (leading + 1):  # 0.0996 -> 0.10, not 0.100
+        decimals -= 1
+    return _fixed(value, decimals), _fixed(std, decimals), power
+
+
+def format_uncertainty(value: float, std: float, *, digits: int = 2) -> str:
+    """A value and its standard deviation as text, both rounded at the std's precision.
+
+    Parameters
+    ----------
+    value : float
+        The value, in the unit it is shown in.
+    std : float
+        Its standard deviation [same unit], ``>= 0``.
+    digits : int
+        Significant digits of the std (default 2: a std estimated from a few hundred
+        spectral lines is itself uncertain to some 10 %, so a third digit means nothing).
+
+    Returns
+    -------
+    str
+        ``"value ± std"`` with the std to ``digits`` significant digits and the value to the
+        same decimal place. Where the table default writes the value with an exponent
+        (largest of ``|value|`` and std outside [1e-3, 1e6)), both share one power of ten:
+        ``"(2.497 ± 0.012)e8"``; the HTML shows it as ``(2.497 ± 0.012)×10⁸``.
+
+    Raises
+    ------
+    ValueError
+        If a number is not finite, the std is negative or ``digits < 1``.
+
+    Examples
+    --------
+    >>> format_uncertainty(2546.1, 0.036077)
+    '2546.100 ± 0.036'
+    >>> format_uncertainty(2.497e8, 1.23e6)
+    '(2.497 ± 0.012)e8'
+    >>> format_uncertainty(0.033, 0.0996)
+    '0.03 ± 0.10'
+    """
+    shown, spread, power = _uncertainty_parts(float(value), float(std), digits)
+    text = f"{shown} \u00b1 {spread}"
+    return text if power is None else f"({text})e{power}"
+
+
+def _uncertainty_html(value: float, std: float) -> str:
+    shown, spread, power = _uncertainty_parts(float(value), float(std), 2)
+    text = _escape(f"{shown} \u00b1 {spread}".replace("-", "\u2212"))
+    if power is None:
+        return text
+    minus = "\u2212" if power < 0 else ""
+    return f"({text})\u00d710<sup>{minus}{abs(power)}</sup>"
+
+
+def _relative_link(path: str, *, upward: bool) -> str:
+    """``path`` checked to be a relative link (inside the folder unless ``upward``)."""
+    if _SCHEME_OR_ROOT.match(path) or (not upward and ".." in path.split("/")):
+        where = "relative path" if upward else "relative path inside the report"
+        raise ValueError(f"link {path!r} must be a {where}")
+    return path
+
+
+def _shortened(text: str) -> str:
+    """Escaped ``text`` with each long file path cut to its last parts, the full text as title.
+
+    ``files./work/data/campaign/pod_closed.uff`` shows as ``files.…/campaign/pod_closed.uff``.
+    """
+    short = _LONG_PATH.sub(
+        lambda m: "\u2026/" + "/".join(re.split(r"[\\/]", m.group(0))[-_PATH_SHOWN:]), text)
+    if short == text:
+        return _escape(text)
+    return f'<span title="{_escape(text)}">{_escape(short)}</span>'
+
+
 @dataclass(frozen=True, slots=True)
 class _Heading:
     title: str
@@ -192,6 +303,10 @@ class HtmlReport:
         Report title, shown as the page heading and the browser tab title.
     subtitle : str, optional
         A line under the title (campaign name, test bench ...).
+    nav : sequence of (path, text), optional
+        Links to the other pages of a set of reports (``"../index.html"``), shown above the
+        title. Paths are relative (they may go up a folder); URLs and absolute paths are
+        refused.
 
     Notes
     -----
@@ -200,9 +315,12 @@ class HtmlReport:
     current heading. Every method returns the report, so calls may be chained.
     """
 
-    def __init__(self, title: str, *, subtitle: str | None = None) -> None:
+    def __init__(self, title: str, *, subtitle: str | None = None,
+                 nav: Sequence[tuple[str, str]] = ()) -> None:
         self.title = str(title)
         self.subtitle = subtitle
+        self._nav = tuple((_relative_link(str(path), upward=True), str(text))
+                          for path, text in nav)
         self._blocks: list[str | _Heading] = []
         self._ids: list[str] = []
         self._n_figures = 0
@@ -274,11 +392,28 @@ class HtmlReport:
         """
         entries = []
         for path, text in items:
-            if re.match(r"^([a-zA-Z][a-zA-Z0-9+.-]*:|/|\\)", path) or ".." in path.split("/"):
-                raise ValueError(f"link {path!r} must be a relative path inside the report")
-            entries.append(f'<li><a href="{_escape(path)}">{_escape(text)}</a></li>')
+            href = _relative_link(path, upward=False)
+            entries.append(f'<li><a href="{_escape(href)}">{_escape(text)}</a></li>')
         if entries:
             self._blocks.append('<ul class="links">' + "".join(entries) + "</ul>")
+        return self
+
+    def data_files(self, paths: Iterable[str], *, label: str = "Data files") -> HtmlReport:
+        """Add one line of links to the data files that hold what the section shows.
+
+        Parameters
+        ----------
+        paths : iterable of str
+            File paths relative to the report (``"pod_table.csv"``), shown by file name; as
+            for :meth:`links`, nothing outside the report's folder.
+        label : str
+            Text before the links.
+        """
+        anchors = [f'<a href="{_escape(_relative_link(p, upward=False))}">'
+                   f"{_escape(p.rsplit('/', 1)[-1])}</a>" for p in paths]
+        if anchors:
+            self._blocks.append(f'<p class="files"><span class="label">{_escape(label)}:'
+                                f"</span> {' '.join(anchors)}</p>")
         return self
 
     def flags(
@@ -346,8 +481,10 @@ class HtmlReport:
             Column name -> factor applied for display only (``1e3`` shows metres as mm).
         uncertainty : mapping, optional
             Column name -> name of a column holding its standard deviation (same unit); the
-            cell shows ``value ± std`` and carries ``data-std``; the std column itself is not
-            shown unless listed in ``columns``.
+            cell shows ``value ± std`` rounded by :func:`format_uncertainty` (the std to two
+            significant digits, the value to the same place; the column's ``formats`` entry
+            applies to cells without a std) and carries ``data-std``; the std column itself
+            is not shown unless listed in ``columns``.
         row_keys : str or sequence of str, optional
             The key of each row for the ``data-key`` attributes: the name of a column (for
             example ``"label"``) or one key per row. Without row keys, numeric cells carry
@@ -375,7 +512,7 @@ class HtmlReport:
                 raise ValueError(f"table {name} name columns that are not shown: {unknown}")
         self._n_tables += 1
         table_id = self._unique_id(id, f"table-{self._n_tables}")
-        parts = [f'<table id="{_escape(table_id)}">']
+        parts = [f'<div class="table-wrap"><table id="{_escape(table_id)}">']
         if caption:
             parts.append(f"<caption>Table {self._n_tables}. {_escape(caption)}</caption>")
         parts.append("<thead><tr>")
@@ -394,7 +531,7 @@ class HtmlReport:
                         factor=scale.get(name), std=std)
                 )
             parts.append("</tr>")
-        parts.append("</tbody></table>")
+        parts.append("</tbody></table></div>")
         self._blocks.append("".join(parts))
         return self
 
@@ -427,7 +564,7 @@ class HtmlReport:
         units, formats, keys = dict(units or {}), dict(formats or {}), dict(keys or {})
         self._n_tables += 1
         table_id = self._unique_id(id, f"table-{self._n_tables}")
-        parts = [f'<table class="kv" id="{_escape(table_id)}">']
+        parts = [f'<div class="table-wrap"><table class="kv" id="{_escape(table_id)}">']
         if caption:
             parts.append(f"<caption>Table {self._n_tables}. {_escape(caption)}</caption>")
         parts.append("<tbody>")
@@ -437,7 +574,7 @@ class HtmlReport:
             parts.append(f'<tr><th scope="row">{_escape(name)}{unit_html}</th>')
             parts.append(_cell(value, key=keys.get(name), fmt=formats.get(name)))
             parts.append("</tr>")
-        parts.append("</tbody></table>")
+        parts.append("</tbody></table></div>")
         self._blocks.append("".join(parts))
         return self
 
@@ -517,16 +654,17 @@ class HtmlReport:
                 else {"path": f[0], "sha256": f[1]}
                 for f in files
             ]
-            parts = ['<table class="files"><caption>Input files</caption><thead><tr>'
-                     '<th scope="col">file</th><th scope="col">SHA-256</th></tr></thead><tbody>']
+            parts = ['<div class="table-wrap"><table class="files"><caption>Input files'
+                     '</caption><thead><tr><th scope="col">file</th><th scope="col">SHA-256'
+                     "</th></tr></thead><tbody>"]
             for row in rows:
                 digest = _escape(row["sha256"]) if row["sha256"] is not None else ""
                 parts.append(
-                    f'<tr><td class="mono">{_escape(row["path"])}</td>'
+                    f'<tr><td class="mono">{_shortened(str(row["path"]))}</td>'
                     f'<td class="mono" data-key="sha256:{_escape(row["path"])}" '
                     f'data-value="{digest}">{digest or _MISSING}</td></tr>'
                 )
-            parts.append("</tbody></table>")
+            parts.append("</tbody></table></div>")
             self._blocks.append("".join(parts))
         for name, mapping in (("Settings", settings), ("Package versions", versions), *nested):
             if mapping:
@@ -583,13 +721,16 @@ class HtmlReport:
                 body.append(block)
         body.append("</section>" * open_sections)
         subtitle = f'<p class="subtitle">{_escape(self.subtitle)}</p>' if self.subtitle else ""
+        nav = ('<nav class="pages" aria-label="Pages">' + "".join(
+            f'<a href="{_escape(path)}">{_escape(text)}</a>' for path, text in self._nav)
+            + "</nav>") if self._nav else ""
         return (
             "<!DOCTYPE html>\n"
             '<html lang="en">\n<head>\n<meta charset="utf-8">\n'
             '<meta name="viewport" content="width=device-width, initial-scale=1">\n'
             f"<title>{_escape(self.title)}</title>\n"
             f"<style>{_CSS}</style>\n</head>\n<body>\n"
-            f'<header><h1 id="top">{_escape(self.title)}</h1>{subtitle}</header>\n'
+            f'<header>{nav}<h1 id="top">{_escape(self.title)}</h1>{subtitle}</header>\n'
             f"{self._toc()}\n<main>\n" + "\n".join(body) + "\n</main>\n"
             "<footer>Self-contained report: figures are embedded, nothing is loaded from the "
             "network.</footer>\n</body>\n</html>\n"
@@ -689,7 +830,8 @@ def _cell(
         attrs = f' data-key="{_escape(key)}"' + attrs
     if std is not None and not _is_missing(std):
         std_shown = std * factor if factor is not None else std
-        text += " \u00b1 " + _number_html(_format_value(std_shown, fmt))
+        if math.isfinite(float(shown)):
+            text = _uncertainty_html(shown, abs(float(std_shown)))
         attrs += f' data-std="{_data_value(std)}"'
     return f'<td class="num"{attrs}>{text}</td>'
 
@@ -708,6 +850,6 @@ def _definition_list(items: Sequence[tuple[str, Any]]) -> str:
     for name, value in items:
         if isinstance(value, list | tuple):
             value = ", ".join(str(v) for v in value)
-        parts.append(f"<dt>{_escape(name)}</dt><dd>{_escape(value)}</dd>")
+        parts.append(f"<dt>{_shortened(str(name))}</dt><dd>{_shortened(str(value))}</dd>")
     parts.append("</dl>")
     return "".join(parts)

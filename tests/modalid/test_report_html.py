@@ -180,9 +180,10 @@ def test_table_cells_carry_exact_values_matching_json():
         expected = data[prefix][label][column]
         assert value == json.dumps(expected)  # exact: both are repr() of the same float
         assert float(value) == expected
-    # display: metres shown as mm, one decimal; f_n with its std; exponent as x10^n
+    # display: metres shown as mm, one decimal; f_n with its std (two significant digits,
+    # the value rounded at the same place, whatever the column format); exponent as x10^n
     assert cells["pods.closed.pod_length"][1] == "760.2"
-    assert cells["pods.closed.f_n"][1] == "2546.1 \u00b1 0.3"
+    assert cells["pods.closed.f_n"][1] == "2546.12 \u00b1 0.31"
     assert cells["pods.closed.f_n"][2] == "0.31"
     assert cells["pods.semi-open.f_n"][2] is None  # NaN std is not shown
     assert cells["pods.closed.k_t"][1] == "2.501\u00d710<sup>8</sup>"
