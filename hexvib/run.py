@@ -16,7 +16,6 @@ succeeded (failures shown) and the job exits non-zero.
 
 from __future__ import annotations
 
-import datetime as dt
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -25,12 +24,11 @@ from pathlib import Path
 from modalid_datasets import dataset_path
 
 from hexvib.report import write_platform_report
+from hexvib.report.index import subreport_nav, write_index
 from hexvib.study import PlatformStudy, StudySettings, run_platform_study
 from modalid.campaign import CampaignResult, run_campaign
 from modalid.io.atomic import atomic_directory
-from modalid.io.results import package_versions
 from modalid.manifest import read_manifest
-from modalid.report.html import HtmlReport
 from modalid.report.identification import write_campaign_outputs
 
 __all__ = ["MainJobResult", "bundled_manifest", "run_main_job"]
@@ -69,41 +67,6 @@ class MainJobResult:
     def ok(self) -> bool:
         """Whether every test was identified and the platform study ran."""
         return self.campaign.ok and self.study is not None
-
-
-def _index(result: CampaignResult, study: PlatformStudy | None, seconds: float) -> HtmlReport:
-    report = HtmlReport(f"Hexapod table vibration study: {result.manifest.name}",
-                        subtitle=result.manifest.description or None)
-    report.section("Reports", id="reports")
-    links = [("identification/identification_report.html",
-              "Identification: pod tests, FRFs, fits, K_T(L) and C_T(L)")]
-    if study is not None:
-        links.append(("platform/platform_report.html",
-                      "Platform: natural frequencies, mode shapes, harmonic response, milling "
-                      "vibration, safe-operation map, comparison with the paper"))
-    report.links(links)
-    report.paragraph("Beside each report: its tables as CSV and JSON (with units) and the FRFs "
-                     "as UFF 58.")
-    flags = [("error", f"test {t.spec.id}: {t.error}") for t in result.failed]
-    if study is None:
-        flags.append(("error", f"no platform study: {result.pod_table_error}"))
-    report.flags(flags or [("ok", "every stage succeeded")], caption="Status")
-    report.section("Pod table used by the platform model", id="pod-table")
-    if result.pod_table is not None:
-        table = result.pod_table
-        rows = [{"label": table.labels[i] if table.labels else str(i),
-                 "pod_length": float(table.pod_length[i]), "k_t": float(table.k_t[i]),
-                 "c_t": float(table.c_t[i])} for i in range(table.n_rows)]
-        report.table(rows, units={"pod_length": "mm", "k_t": "N/m", "c_t": "N s/m"},
-                     scale={"pod_length": 1e3}, caption="K_T and C_T per tested pod length")
-    report.provenance({
-        "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
-        "files": [(str(t.spec.record), t.record.source.sha256 if t.record and t.record.source
-                   else None) for t in result.tests],
-        "settings": {"wall time [s]": round(seconds, 1)},
-        "versions": package_versions(),
-    })
-    return report
 
 
 def run_main_job(
@@ -157,7 +120,8 @@ def run_main_job(
     inputs = [t.record for t in campaign.tests] + [campaign.path]
     with atomic_directory(folder, inputs=inputs) as temporary:
         (temporary / "identification").mkdir()
-        write_campaign_outputs(result, temporary / "identification")
+        write_campaign_outputs(result, temporary / "identification",
+                               nav=subreport_nav("identification"))
         if result.pod_table is not None:
             say("[2/3] platform study: Table 2 modes, workspace maps, Section 4 harmonic case, "
                 "milling sweeps")
@@ -166,9 +130,10 @@ def run_main_job(
             say("[3/3] reports")
             (temporary / "platform").mkdir()
             write_platform_report(study, temporary / "platform",
-                                  provenance={"pod table": "identification/pod_table.csv"})
+                                  provenance={"pod table": "identification/pod_table.csv"},
+                                  nav=subreport_nav("platform"))
         else:
             say(f"[2/3] platform study skipped: {result.pod_table_error}")
         seconds = time.perf_counter() - start
-        _index(result, study, seconds).write(temporary / "index.html")
+        write_index(result, study, temporary, seconds=seconds)
     return MainJobResult(folder, result, study, time.perf_counter() - start)

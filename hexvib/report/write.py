@@ -46,7 +46,7 @@ from hexvib.study import PlatformStudy
 from modalid.errors import OutputPathError
 from modalid.io.atomic import atomic_write_text
 from modalid.io.uff import write_uff_frf
-from modalid.report.html import HtmlReport
+from modalid.report.html import HtmlReport, report_date
 
 REPORT_NAME = "platform_report.html"
 _DPI = 100.0  # resolution of the embedded figures [dots per inch]
@@ -62,6 +62,12 @@ _FILE_TEXT = {
     "bands", "chatter": "chatter limits", "comparison": "paper Tables 3-6 against ours",
     UFF_NAME.removesuffix(".uff"): "Section 4 receptance FRFs (6 DOFs x 6 loads), UFF 58",
 }
+
+
+def _data(report: HtmlReport, written: Sequence[str], *names: str) -> None:
+    """Link the written data files of the tables (or files) ``names``, CSV before JSON."""
+    report.data_files([file for name in names for file in (f"{name}.csv", f"{name}.json", name)
+                       if file in written])
 
 
 def _columns(table: _Table, names: Sequence[str]) -> list[str]:
@@ -111,7 +117,8 @@ def _comparison_section(report: HtmlReport, table: _Table, number: int, *, unit:
 
 
 def _build(study: PlatformStudy, tables: Mapping[str, _Table],
-           files: Sequence[tuple[str, str, str]], provenance: Mapping[str, Any]) -> HtmlReport:
+           files: Sequence[tuple[str, str, str]], provenance: Mapping[str, Any],
+           nav: Sequence[tuple[str, str]] = ()) -> HtmlReport:
     milling = study.milling
     natural = tables["natural_frequencies"]
     comparison = tables["comparison"]
@@ -129,7 +136,8 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
                         f"{len(milling.operations)} cuts, pod table with "
                         f"{study.pods.n_rows} tested lengths "
                         f"({study.pods.pod_length.min() * _MM:.1f}–"
-                        f"{study.pods.pod_length.max() * _MM:.1f} mm)")
+                        f"{study.pods.pod_length.max() * _MM:.1f} mm)", nav=nav)
+    written = [name for name, _, _ in files]
     report.section("Summary", id="summary")
     report.paragraph(
         "The moving platform is a rigid body on six pods, each a spring-damper with K_T(L) and "
@@ -169,20 +177,22 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
     from modalid.plot import plot_pod_table
 
     report.section("Pod table", id="pods")
+    _data(report, written, "pods")
     report.paragraph("Equivalent pod stiffness K_T and damping C_T at the tested pod lengths; "
                      f"between them the table interpolates ({study.pods.interpolation}).")
     _show(report, tables["pods"], _columns(tables["pods"], [
         "label", "pod_length", "f_n", "zeta", "k_t", "c_t"]),
         headers={"label": "pod test", "pod_length": "pod length", "f_n": "f_n",
                  "zeta": "ζ", "k_t": "K_T", "c_t": "C_T"},
-        units={"pod_length": "mm", "f_n": "Hz", "k_t": "N/m", "c_t": "N s/m"},
-        scale={"pod_length": _MM}, formats={"pod_length": ".2f", "f_n": ".1f", "zeta": ".4f",
-                                             "k_t": ".4g", "c_t": ".4g"},
+        units={"pod_length": "mm", "f_n": "Hz", "k_t": "MN/m", "c_t": "N s/m"},
+        scale={"pod_length": _MM, "k_t": 1e-6},
+        formats={"pod_length": ".2f", "f_n": ".1f", "zeta": ".4f", "k_t": ".1f", "c_t": ".4g"},
         caption="Pod table")
     report.figure(plot_pod_table(study.pods), "K_T(L) and C_T(L) with the interpolation "
                   "used for every pod length", dpi=_DPI)
 
     report.section("Natural frequencies", id="modes")
+    _data(report, written, "natural_frequencies", "modes")
     report.paragraph("Undamped natural frequencies of the six rigid-body modes at Table 2's "
                      "configurations, labelled by the DOF holding most of the mode's kinetic "
                      "energy (x, y, z translation; tilt about x, y; torsion about z), with the "
@@ -195,6 +205,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
           formats={c: ".1f" for c in labels} | {"zeta_x": ".3f", "zeta_z": ".3f"},
           scale={"zeta_x": 100.0, "zeta_z": 100.0}, caption="Natural frequencies by mode")
     report.section("Comparison with paper Table 3", id="table3", level=3)
+    _data(report, written, "comparison")
     report.paragraph(_table3_text(study))
     _comparison_section(report, comparison, 3, unit="Hz", percent=True,
                         caption="Paper Table 3 (natural frequencies) against ours")
@@ -211,6 +222,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
           caption="Every mode; mode shapes in modes.csv / modes.json")
 
     report.section("Frequency maps over pose and payload", id="maps")
+    _data(report, written, "frequency_map_height", "frequency_map_payload", "frequency_map_xy")
     report.paragraph("Natural frequencies over the height stroke (centre X = Y = 0) for the "
                      "two payloads, with the paper's Table 3 (analytical) as squares at its "
                      "three heights (its values in row order; which row is which mode: "
@@ -228,6 +240,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
                   dpi=_DPI)
 
     report.section("Mode shapes", id="mode-shapes")
+    _data(report, written, "modes")
     report.paragraph("The platform drawn on its six pods (grey: at rest; red: displaced along "
                      "the mode, scaled to be visible), for the stiffest and the softest "
                      "configuration.")
@@ -239,6 +252,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
 
     case = harmonic.case
     report.section("Harmonic response (paper Section 4)", id="harmonic")
+    _data(report, written, "harmonic_peaks", "harmonic_response", UFF_NAME)
     report.paragraph(
         f"F = {list(case.force)} N and M = {list(case.moment)} N m at the {{P}} origin, pose "
         f"Z = {case.position[2] * _MM:g} mm, {case.mass:g} kg, {case.f_min:g}–{case.f_max:g} "
@@ -264,11 +278,13 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
                    "grid_peak_u_z": ".4g", "peak_u_z": ".4g"},
           caption="Largest amplitude under the Section 4 load at every configuration")
     report.section("Comparison with paper Table 4", id="table4", level=3)
+    _data(report, written, "comparison")
     report.paragraph(_table4_text(study))
     _comparison_section(report, comparison, 4, unit=None, percent=False,
                         caption="Paper Table 4 (read in m and rad) against ours, 1 Hz grid")
 
     report.section("Milling: vibration ranges", id="milling")
+    _data(report, written, "vibration_ranges", "resonances", "resonance_ranges")
     cut = milling.conditions[0]
     report.paragraph(
         "Steady-state platform vibration under the paper's cuts (Ti6Al4V, "
@@ -285,15 +301,18 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
                   f"most affected configuration ({study.configurations[worst].label})",
                   dpi=_DPI)
     report.section("Comparison with paper Table 5", id="table5", level=3)
+    _data(report, written, "resonance_ranges", "comparison")
     report.paragraph(_table5_text(study))
     _comparison_section(report, comparison, 5, unit="Hz", percent=False,
                         caption="Paper Table 5 (resonance frequencies) against ours")
     report.section("Comparison with paper Table 6", id="table6", level=3)
+    _data(report, written, "vibration_ranges", "comparison")
     report.paragraph(_table6_text(study))
     _comparison_section(report, comparison, 6, unit=None, percent=False,
                         caption="Paper Table 6 (vibration ranges, m and rad) against ours")
 
     report.section("Safe-operation map", id="safe-map")
+    _data(report, written, "safe_map", "safe_bands")
     report.paragraph(_safe_text(study, safe_rows))
     report.figure(_safe_figure(study), "Spindle speeds at which every translation amplitude "
                   "stays within the limit (forced vibration), per configuration", dpi=_DPI)
@@ -315,6 +334,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
 
     if milling.lobes is not None:
         report.section("Chatter stability", id="chatter")
+        _data(report, written, "chatter")
         report.paragraph("Regenerative chatter at the tool point from the platform's "
                          "tool-point receptance (zero-order method of Altintas and Budak, "
                          "rigid tool), for the stiffest and the softest configuration; dashed: "
@@ -337,11 +357,14 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
 
     report.section("Machine-readable outputs", id="outputs")
     report.paragraph("Beside this file: every table as CSV (header 'name [unit]') and JSON "
-                     "(with a 'units' object), and the Section 4 FRFs as UFF 58. Re-running "
-                     "gives byte-identical data files; only this page carries the date.")
+                     "(with a 'units' object), and the Section 4 FRFs as UFF 58. The data "
+                     "files carry no date, so re-running on the same pod table gives "
+                     "byte-identical files; this page states its date in the provenance "
+                     "below.")
     report.table([{"file": name, "content": text, "sha256": digest}
                   for name, text, digest in files], columns=["file", "content", "sha256"],
-                 headers={"sha256": "SHA-256"}, caption="Data files", id="output-files")
+                 headers={"sha256": "SHA-256"}, kinds={"file": "link", "sha256": "code"},
+                 caption="Data files", id="output-files")
     extra: dict[str, Any] = {"study settings": _settings_text(study)}
     if study.pods.provenance:
         extra["pod table origin"] = dict(study.pods.provenance)
@@ -408,7 +431,8 @@ def _input_files(provenance: Mapping[str, Any]) -> list[Path]:
 
 
 def write_platform_report(study: PlatformStudy, out_dir: str | Path, *,
-                          provenance: Mapping[str, Any]) -> Path:
+                          provenance: Mapping[str, Any],
+                          nav: Sequence[tuple[str, str]] = ()) -> Path:
     """Write the platform report and its data files into ``out_dir``.
 
     Parameters
@@ -421,7 +445,12 @@ def write_platform_report(study: PlatformStudy, out_dir: str | Path, *,
     provenance : mapping
         Shown in the report's provenance block (:meth:`HtmlReport.provenance`: ``date``,
         ``command``, ``files``, ``settings``, ``versions`` ...); the study settings are
-        added. Nothing of it enters the data files. The ``files`` are never overwritten.
+        added, and the current date (:func:`~modalid.report.html.report_date`) unless a
+        ``date`` is given. Nothing of it enters the data files. The ``files`` are never
+        overwritten.
+    nav : sequence of (path, text)
+        Links to the other pages of a run, shown above the title
+        (:class:`~modalid.report.html.HtmlReport`).
 
     Returns
     -------
@@ -440,5 +469,5 @@ def write_platform_report(study: PlatformStudy, out_dir: str | Path, *,
     digests = _write_data(study, folder, tables, inputs)
     files = [(name, _FILE_TEXT[name.rsplit(".", 1)[0]], digest)
              for name, digest in digests.items()]
-    report = _build(study, tables, files, provenance)
+    report = _build(study, tables, files, {"date": report_date(), **provenance}, nav)
     return report.write(folder / REPORT_NAME, inputs=inputs)

@@ -53,8 +53,11 @@ _FLAGS = (
     "--host-resolver-rules=MAP * ~NOTFOUND",
 )
 _PROBE_ID = "modalid-load-probe"
-# Runs after the load event; reports what the page loaded. Only ever injected into a
-# temporary copy of the report (the report itself has no script).
+_MAX_OVERFLOWING = 50  # elements listed by the layout check; the first ones tell the story
+# Runs after the load event; reports what the page loaded (links, <a href>, are navigation,
+# not loads) and which elements stick out of the window sideways outside any container
+# that clips or scrolls them. Only ever injected into a temporary copy of the report (the
+# report itself has no script).
 _PROBE = (
     "<script>window.addEventListener('load',function(){"
     "var imgs=Array.prototype.slice.call(document.images);"
@@ -67,7 +70,8 @@ _PROBE = (
     "Array.prototype.forEach.call(document.querySelectorAll("
     "'[src],[href],[srcset],[poster],object[data]'),function(e){"
     "['src','href','srcset','poster','data'].forEach(function(a){var v=e.getAttribute(a);"
-    "if(v&&!/^(data:|#)/i.test(v.trim())&&(a!=='data'||e.tagName==='OBJECT')){"
+    "if(v&&!/^(data:|#)/i.test(v.trim())&&(a!=='data'||e.tagName==='OBJECT')"
+    "&&!(a==='href'&&e.tagName==='A')){"
     "res.push(e.tagName.toLowerCase()+' '+a+'='+v);}});});"
     "var css=Array.prototype.map.call(document.querySelectorAll('style,[style]'),"
     "function(e){return e.tagName==='STYLE'?e.textContent:e.getAttribute('style');}).join(' ');"
@@ -75,9 +79,19 @@ _PROBE = (
     ".forEach(function(m){res.push('css '+m);});"
     "var ids=Array.prototype.map.call(document.querySelectorAll('[id]'),"
     "function(e){return e.id;});"
+    "var vw=document.documentElement.clientWidth;var over=[];"
+    "Array.prototype.forEach.call(document.body.querySelectorAll('*'),function(e){"
+    "var r=e.getBoundingClientRect();if((r.width===0&&r.height===0)||"
+    "(r.right<=vw+1&&r.left>=-1)){return;}"
+    "for(var q=e.parentElement;q&&q!==document.body;q=q.parentElement){"
+    "if(/^(auto|scroll|hidden|clip)$/.test(getComputedStyle(q).overflowX)){return;}}"
+    "if(over.length<" + str(_MAX_OVERFLOWING) + "){over.push(e.tagName.toLowerCase()+"
+    "(e.id?'#'+e.id:'')+(typeof e.className==='string'&&e.className?"
+    "'.'+e.className.trim().split(/\\s+/).join('.'):''));}});"
     "var out=document.createElement('pre');out.id='" + _PROBE_ID + "';"
     "out.textContent=JSON.stringify({title:document.title,images:imgs.length,"
-    "broken:broken,anchors:anchors,resources:res,ids:ids,"
+    "broken:broken,anchors:anchors,resources:res,ids:ids,overflowing:over,"
+    "viewport:vw,"
     "width:document.documentElement.scrollWidth,"
     "height:document.documentElement.scrollHeight});"
     "document.body.appendChild(out);});</script>"
@@ -108,11 +122,20 @@ class PageCheck:
         Every reference the page makes to something outside itself: resources the browser
         fetched (its resource timing entries), ``src`` / ``href`` / ``srcset`` / ``poster``
         attributes that are not ``data:`` URIs or in-page anchors, and CSS ``url(...)`` /
-        ``@import`` that is not a ``data:`` URI. A self-contained report has none.
+        ``@import`` that is not a ``data:`` URI. Links (``<a href>``) are navigation, not
+        loads, and are not listed. A self-contained report has none.
     console : tuple of str
         Browser console / resource-failure lines from the browser's log.
     page_size : tuple of int
         Laid-out document width and height [CSS px].
+    overflowing : tuple of str
+        Elements (``tag#id.class``, at most 50) whose box reaches past the window's left
+        or right edge and that no ancestor clips or scrolls (``overflow-x`` auto, scroll,
+        hidden or clip): what a reader of that window width would find cut off or would
+        have to scroll the whole page sideways for. Not part of :attr:`ok`, which is about
+        loading; a layout test checks it at the width it cares about.
+    viewport_width : int
+        Width of the window's layout viewport [CSS px] the check ran at.
     """
 
     title: str
@@ -123,6 +146,8 @@ class PageCheck:
     resources: tuple[str, ...]
     console: tuple[str, ...]
     page_size: tuple[int, int]
+    overflowing: tuple[str, ...] = ()
+    viewport_width: int = 0
 
     @property
     def ok(self) -> bool:
@@ -254,13 +279,17 @@ def check_page(
     *,
     browser: str | None = None,
     timeout: float = 60.0,
+    window_size: tuple[int, int] | None = None,
 ) -> PageCheck:
     """Load a copy of the page with a probe script and report what the browser saw.
 
     The report itself is not modified: a temporary copy, in the same folder (so relative
     references would resolve as they do for the original), gets a script that runs on the
-    load event and writes images, anchors, fetched resources and ids into the DOM, which
-    :func:`dump_dom` then returns.
+    load event and writes images, anchors, fetched resources, ids and the elements that
+    overflow the window sideways into the DOM, which :func:`dump_dom` then returns.
+
+    ``window_size`` (width, height) [px] sets the window the page is laid out in (default:
+    the browser's headless default, some 800 px wide).
     """
     source = Path(html_path).resolve()
     text = source.read_text(encoding="utf-8")
@@ -271,8 +300,11 @@ def check_page(
     try:
         with os.fdopen(handle, "w", encoding="utf-8") as stream:
             stream.write(probed)
+        size = [] if window_size is None else [
+            f"--window-size={int(window_size[0])},{int(window_size[1])}"]
         out, err = _run(browser, ["--dump-dom", "--virtual-time-budget=2000",
-                                  "--enable-logging=stderr", "--v=0"], _url(temp), timeout)
+                                  "--enable-logging=stderr", "--v=0", *size], _url(temp),
+                        timeout)
     finally:
         Path(temp).unlink(missing_ok=True)
     match = re.search(rf'<pre id="{_PROBE_ID}">(.*?)</pre>', out, flags=re.DOTALL)
@@ -291,6 +323,8 @@ def check_page(
         resources=tuple(str(r) for r in found["resources"]),
         console=console,
         page_size=(int(found["width"]), int(found["height"])),
+        overflowing=tuple(str(e) for e in found["overflowing"]),
+        viewport_width=int(found["viewport"]),
     )
 
 

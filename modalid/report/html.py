@@ -29,6 +29,7 @@ True
 from __future__ import annotations
 
 import base64
+import datetime as dt
 import html
 import io
 import math
@@ -45,7 +46,7 @@ import numpy as np
 from modalid.errors import OutputPathError
 from modalid.io.atomic import atomic_write_text
 
-__all__ = ["FlagLevel", "HtmlReport", "format_uncertainty"]
+__all__ = ["FlagLevel", "HtmlReport", "format_uncertainty", "report_date"]
 
 FlagLevel = Literal["ok", "info", "warning", "error"]
 _FLAG_LEVELS: tuple[str, ...] = ("ok", "info", "warning", "error")
@@ -58,6 +59,7 @@ _LONG_PATH = re.compile(r"(?:[A-Za-z]:)?(?:[\\/][^\s\\/]+){3,}")  # 3 or more pa
 _PATH_SHOWN = 2  # path components shown of a long path; the full path is the title
 
 Format = str | Callable[[Any], str]
+TextKind = Literal["link", "code"]
 
 _CSS = """
 :root { --ink: #1b1f24; --muted: #5b6470; --rule: #d0d5db; --head: #f0f2f5;
@@ -191,6 +193,15 @@ def _default_format(number: float) -> str:
         digits = max(5, math.floor(math.log10(size)) + 1)
         return format(number, f".{digits}g")
     return format(number, ".4g")
+
+
+def report_date() -> str:
+    """The current time as a report's provenance shows it, ``"2026-12-17 11:08 UTC"``.
+
+    Every HTML page states when it was made; data files (CSV, JSON, UFF) never do, so a
+    re-run on the same inputs writes them byte for byte again.
+    """
+    return dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
 
 
 def _fixed(number: float, decimals: int) -> str:
@@ -456,6 +467,7 @@ class HtmlReport:
         uncertainty: Mapping[str, str] | None = None,
         row_keys: str | Sequence[str] | None = None,
         key_prefix: str = "",
+        kinds: Mapping[str, TextKind] | None = None,
         caption: str | None = None,
         id: str | None = None,
     ) -> HtmlReport:
@@ -491,6 +503,10 @@ class HtmlReport:
             ``data-value`` only.
         key_prefix : str
             Prepended to every data-key, as ``"<prefix>.<row>.<column>"``.
+        kinds : mapping, optional
+            Column name -> how its text cells are shown: ``"link"``, the text is a relative
+            path inside the report's folder and links to it (as :meth:`links`); ``"code"``,
+            monospace and broken anywhere (digests, paths).
         caption : str, optional
             Table caption, numbered ("Table 2. ...").
         id : str, optional
@@ -504,9 +520,13 @@ class HtmlReport:
             shown = [c for c in shown if c not in hidden]
         keys = _row_keys(rows, row_keys)
         headers, units = dict(headers or {}), dict(units or {})
-        formats, scale = dict(formats or {}), dict(scale or {})
+        formats, scale, kinds = dict(formats or {}), dict(scale or {}), dict(kinds or {})
+        bad = sorted(k for k, v in kinds.items() if v not in ("link", "code"))
+        if bad:
+            raise ValueError(f"table kinds must be 'link' or 'code', not for columns {bad}")
         for name, mapping in (("units", units), ("formats", formats), ("scale", scale),
-                              ("uncertainty", uncertainty), ("headers", headers)):
+                              ("uncertainty", uncertainty), ("headers", headers),
+                              ("kinds", kinds)):
             unknown = sorted(set(mapping) - set(shown))
             if unknown:
                 raise ValueError(f"table {name} name columns that are not shown: {unknown}")
@@ -528,7 +548,7 @@ class HtmlReport:
                 parts.append(
                     _cell(row.get(name), key=None if key is None else _join_key(
                         key_prefix, key, name), fmt=formats.get(name),
-                        factor=scale.get(name), std=std)
+                        factor=scale.get(name), std=std, kind=kinds.get(name))
                 )
             parts.append("</tr>")
         parts.append("</tbody></table></div>")
@@ -814,6 +834,7 @@ def _cell(
     fmt: Format | None,
     factor: float | None = None,
     std: Any = None,
+    kind: TextKind | None = None,
 ) -> str:
     if _is_missing(value):
         text = "null" if value is None else "NaN"  # what json writes for None / nan
@@ -822,7 +843,11 @@ def _cell(
     if isinstance(value, bool | np.bool_):
         return f"<td>{'yes' if value else 'no'}</td>"
     if not _is_number(value):
-        return f"<td>{_escape(value)}</td>"
+        if kind == "link":
+            href = _escape(_relative_link(str(value), upward=False))
+            return f'<td><a href="{href}">{_escape(value)}</a></td>'
+        return f'<td class="mono">{_escape(value)}</td>' if kind == "code" else (
+            f"<td>{_escape(value)}</td>")
     shown = value * factor if factor is not None else value
     text = _number_html(_format_value(shown, fmt))
     attrs = f' data-value="{_data_value(value)}"'

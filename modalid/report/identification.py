@@ -5,19 +5,22 @@ coherence and the fit overlaid, the stabilization chart of MDOF fits, the mode w
 uncertainties and K_Dyn, K_St, C. For the campaign: the pod table with K_T(L), C_T(L) and the
 interpolation curve, failures, and provenance. Values in tables carry ``data-key`` attributes
 equal to their JSON path in ``campaign.json`` (``tests.<id>.<key>``, ``pod_table.<label>.<key>``).
+Each section links the data files written beside the report that hold what it shows
+(``campaign.json``, ``pod_table.csv`` / ``.json``, ``frf_<id>.uff``, ``modes_<id>.json``).
+The page states its date in the provenance block; the data files carry none.
 """
 
 from __future__ import annotations
 
-import datetime as dt
 import sys
+from collections.abc import Collection, Sequence
 from pathlib import Path
 from typing import Any
 
 from modalid.campaign import CampaignResult, TestResult
 from modalid.io.results import MODE_UNITS, campaign_to_dict, package_versions
 from modalid.plot import plot_frf, plot_pod_table, plot_stabilization, plot_time_record
-from modalid.report.html import HtmlReport
+from modalid.report.html import HtmlReport, report_date
 
 __all__ = ["build_identification_report", "write_campaign_outputs",
            "write_identification_report"]
@@ -26,6 +29,17 @@ _MODE_COLUMNS = ("f_n", "zeta", "k_dyn", "k_static", "c_equiv", "k_modal", "fit_
 _MODE_HEADERS = {"f_n": "f_n", "zeta": "ζ", "k_dyn": "K_Dyn (eq. 2)",
                  "k_static": "K_St = K_T (eq. 3)", "c_equiv": "C_T = 2ζK/ω_n",
                  "k_modal": "ω_n²/|A| (check)", "fit_error": "fit error"}
+
+
+# display units: stiffnesses of 1e7-1e9 N/m read best in MN/m (249.684 ± 0.082 MN/m)
+_SHOWN_UNITS = {"N/m": ("MN/m", 1e-6)}
+
+
+def _shown(units: dict[str, str]) -> tuple[dict[str, str], dict[str, float]]:
+    """(units, scale) of the displayed columns: SI units replaced per :data:`_SHOWN_UNITS`."""
+    shown = {c: _SHOWN_UNITS.get(u, (u, 1.0)) for c, u in units.items()}
+    return ({c: u for c, (u, _) in shown.items()},
+            {c: f for c, (_, f) in shown.items() if f != 1.0})
 
 
 def _flags(test: TestResult) -> list[tuple[str, str]]:
@@ -46,11 +60,17 @@ def _flags(test: TestResult) -> list[tuple[str, str]]:
     return flags
 
 
-def _test_section(report: HtmlReport, test: TestResult, entry: dict[str, Any]) -> None:
+def _present(files: Collection[str], *names: str) -> list[str]:
+    return [name for name in names if name in files]
+
+
+def _test_section(report: HtmlReport, test: TestResult, entry: dict[str, Any],
+                  files: Collection[str]) -> None:
     spec = test.spec
     report.section(f"Test {spec.id}: {spec.settings.get('label', spec.id)}",
                    id=f"test-{spec.id}")
     report.flags(_flags(test), caption="Data quality and status")
+    report.data_files(_present(files, f"frf_{spec.id}.uff", f"modes_{spec.id}.json"))
     summary: dict[str, Any] = {"record file": entry["record"], "sha256": entry["sha256"],
                                "pod length": entry["pod_length"]}
     if test.record is not None:
@@ -82,11 +102,13 @@ def _test_section(report: HtmlReport, test: TestResult, entry: dict[str, Any]) -
         report.figure(plot_stabilization(test.fit.chart, frf=test.frf, selected=test.fit.f_n),
                       caption=f"Test {spec.id}: stabilization chart")
     if test.mode is not None and "modes" in entry:
+        units, scale = _shown({c: MODE_UNITS.get(c, "1") for c in _MODE_COLUMNS
+                               if c in entry["modes"][0]})
         report.table(
             entry["modes"],
             columns=[c for c in _MODE_COLUMNS if c in entry["modes"][0]],
             headers=_MODE_HEADERS,
-            units={c: MODE_UNITS.get(c, "1") for c in _MODE_COLUMNS if c in entry["modes"][0]},
+            units=units, scale=scale,
             uncertainty={c: f"{c}_std" for c in _MODE_COLUMNS
                          if f"{c}_std" in entry["modes"][0]},
             row_keys=[f"tests.{spec.id}"],
@@ -120,13 +142,27 @@ def _test_section(report: HtmlReport, test: TestResult, entry: dict[str, Any]) -
         report.flags([("warning", f"survey fit failed: {test.survey_error}")])
 
 
-def build_identification_report(result: CampaignResult, *, command: str | None = None
-                                 ) -> HtmlReport:
-    """Assemble the report of a campaign (no I/O)."""
+def build_identification_report(result: CampaignResult, *, command: str | None = None,
+                                nav: Sequence[tuple[str, str]] = (),
+                                files: Collection[str] = ()) -> HtmlReport:
+    """Assemble the report of a campaign (no I/O).
+
+    Parameters
+    ----------
+    result : CampaignResult
+    command : str, optional
+        The command line shown in the provenance (default: this process's).
+    nav : sequence of (path, text)
+        Links to the other pages of a run (:class:`~modalid.report.html.HtmlReport`).
+    files : collection of str
+        Names of the data files written beside the report; the sections showing their
+        content link them.
+    """
     payload = campaign_to_dict(result)
     report = HtmlReport(f"Pod identification: {result.manifest.name}",
-                        subtitle=result.manifest.description or None)
+                        subtitle=result.manifest.description or None, nav=nav)
     report.section("Summary", id="summary")
+    report.data_files(_present(files, "campaign.json"))
     n_ok = sum(test.ok for test in result.tests)
     report.paragraph(
         f"{n_ok} of {len(result.tests)} tests identified. Each test: Welch FRF of the "
@@ -139,14 +175,16 @@ def build_identification_report(result: CampaignResult, *, command: str | None =
         failures.append(("error", f"pod table: {result.pod_table_error}"))
     report.flags(failures or [("ok", "every test succeeded")], caption="Campaign status")
     report.section("Pod table K_T(L), C_T(L)", id="pod-table")
+    report.data_files(_present(files, "pod_table.csv", "pod_table.json"))
     if result.pod_table is not None:
         rows = payload["pod_table"]["rows"]
         report.table(
             rows,
             columns=["label", "pod_length", "f_n", "zeta", "k_t", "c_t"],
             headers={"pod_length": "pod length L", "zeta": "ζ", "k_t": "K_T", "c_t": "C_T"},
-            units={"pod_length": "mm", "f_n": "Hz", "zeta": "1", "k_t": "N/m", "c_t": "N s/m"},
-            scale={"pod_length": 1e3},
+            units={"pod_length": "mm", "f_n": "Hz", "zeta": "1", "k_t": "MN/m",
+                   "c_t": "N s/m"},
+            scale={"pod_length": 1e3, "k_t": 1e-6},
             uncertainty={"f_n": "f_n_std", "zeta": "zeta_std", "k_t": "k_t_std",
                          "c_t": "c_t_std"},
             row_keys=[f"pod_table.{i}" for i in range(len(rows))],
@@ -158,10 +196,10 @@ def build_identification_report(result: CampaignResult, *, command: str | None =
     else:
         report.paragraph(f"No pod table: {result.pod_table_error}")
     for test, entry in zip(result.tests, payload["tests"], strict=True):
-        _test_section(report, test, entry)
+        _test_section(report, test, entry, files)
     files = [(entry["record"], entry["sha256"]) for entry in payload["tests"]]
     report.provenance({
-        "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "date": report_date(),
         "command": command or " ".join(Path(sys.argv[0]).name.split() + sys.argv[1:]),
         "files": files,
         "settings": {t.spec.id: dict(t.spec.settings) for t in result.tests},
@@ -170,20 +208,31 @@ def build_identification_report(result: CampaignResult, *, command: str | None =
     return report
 
 
-def write_identification_report(result: CampaignResult, path: str | Path) -> Path:
-    """Write the campaign's identification report as one self-contained HTML file."""
+def write_identification_report(result: CampaignResult, path: str | Path, *,
+                                nav: Sequence[tuple[str, str]] = (),
+                                files: Collection[str] = ()) -> Path:
+    """Write the campaign's identification report as one self-contained HTML file.
+
+    ``nav`` and ``files`` as for :func:`build_identification_report`.
+    """
     inputs = (*tuple(t.spec.record for t in result.tests), result.manifest.path)
-    return build_identification_report(result).write(path, inputs=inputs)
+    return build_identification_report(result, nav=nav, files=files).write(path, inputs=inputs)
 
 
 def write_campaign_outputs(result: CampaignResult, folder: str | Path, *,
-                           report: bool = True) -> list[Path]:
+                           report: bool = True, nav: Sequence[tuple[str, str]] = ()
+                           ) -> list[Path]:
     """Write the campaign's JSON / CSV / UFF outputs and (optionally) its HTML report into an
-    existing ``folder``; returns the files written."""
+    existing ``folder``; returns the files written.
+
+    The report links every data file written here; ``nav`` links other pages of a run.
+    """
     from modalid.io.results import write_campaign
 
     folder = Path(folder)
     written = write_campaign(result, folder)
     if report:
-        written.append(write_identification_report(result, folder / "identification_report.html"))
+        written.append(write_identification_report(
+            result, folder / "identification_report.html", nav=nav,
+            files={path.name for path in written}))
     return written
