@@ -148,7 +148,7 @@ def _rpm(value: float) -> str:
 def _bands_text(bands: Sequence[tuple[float, float]]) -> str:
     if not bands:
         return "none"
-    return ", ".join(f"{_rpm(a)}\u2013{_rpm(b)}" for a, b in bands)
+    return ", ".join(f"{_rpm(a)}\u2060\u2013\u2060{_rpm(b)}" for a, b in bands)  # no break
 
 
 def _data_files(folder: Path, sub: str) -> list[str]:

@@ -87,13 +87,15 @@ nav.pages { font-size: .92rem; margin: 0 0 .8rem; color: var(--muted); }
 nav.pages a { margin-right: 1rem; }
 .table-wrap { max-width: 100%; overflow-x: auto; margin: .4rem 0 1.2rem; }
 table { border-collapse: collapse; margin: 0; font-size: .93rem; }
-caption { caption-side: top; text-align: left; font-weight: 600; padding: .2rem 0 .4rem; }
+p.caption { font-weight: 600; margin: .8rem 0 .3rem; }
+p.caption + .table-wrap { margin-top: 0; }
 th, td { border: 1px solid var(--rule); padding: .25rem .6rem; vertical-align: top; }
 th { background: var(--head); text-align: left; font-weight: 600; }
 th .unit { font-weight: 400; color: var(--muted); white-space: nowrap; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
 td.missing { color: var(--muted); text-align: center; }
-td.mono, .wrap { overflow-wrap: anywhere; }
+td.mono { overflow-wrap: anywhere; }
+td.code { white-space: nowrap; word-break: normal; }
 p.files { font-size: .92rem; }
 p.files a { margin-right: .6rem; white-space: nowrap; }
 table.kv th { width: 16rem; }
@@ -124,7 +126,7 @@ footer { margin-top: 3rem; color: var(--muted); font-size: .85rem;
   html { font-size: 11pt; }
   body { max-width: none; padding: 0; }
   a { color: inherit; text-decoration: none; }
-  h2, h3, h4 { break-after: avoid; page-break-after: avoid; }
+  h2, h3, h4, p.caption { break-after: avoid; page-break-after: avoid; }
   figure, tr, ul.flags li { break-inside: avoid; page-break-inside: avoid; }
   thead { display: table-header-group; }
   .table-wrap { overflow: visible; }
@@ -506,7 +508,8 @@ class HtmlReport:
         kinds : mapping, optional
             Column name -> how its text cells are shown: ``"link"``, the text is a relative
             path inside the report's folder and links to it (as :meth:`links`); ``"code"``,
-            monospace and broken anywhere (digests, paths).
+            monospace on one line (digests, identifiers; a table too wide for the page
+            scrolls in its container).
         caption : str, optional
             Table caption, numbered ("Table 2. ...").
         id : str, optional
@@ -532,9 +535,7 @@ class HtmlReport:
                 raise ValueError(f"table {name} name columns that are not shown: {unknown}")
         self._n_tables += 1
         table_id = self._unique_id(id, f"table-{self._n_tables}")
-        parts = [f'<div class="table-wrap"><table id="{_escape(table_id)}">']
-        if caption:
-            parts.append(f"<caption>Table {self._n_tables}. {_escape(caption)}</caption>")
+        parts = [_table_open(table_id, "", self._n_tables, caption)]
         parts.append("<thead><tr>")
         for name in shown:
             unit = units.get(name)
@@ -584,9 +585,7 @@ class HtmlReport:
         units, formats, keys = dict(units or {}), dict(formats or {}), dict(keys or {})
         self._n_tables += 1
         table_id = self._unique_id(id, f"table-{self._n_tables}")
-        parts = [f'<div class="table-wrap"><table class="kv" id="{_escape(table_id)}">']
-        if caption:
-            parts.append(f"<caption>Table {self._n_tables}. {_escape(caption)}</caption>")
+        parts = [_table_open(table_id, "kv", self._n_tables, caption)]
         parts.append("<tbody>")
         for name, value in pairs:
             unit = units.get(name)
@@ -674,9 +673,9 @@ class HtmlReport:
                 else {"path": f[0], "sha256": f[1]}
                 for f in files
             ]
-            parts = ['<div class="table-wrap"><table class="files"><caption>Input files'
-                     '</caption><thead><tr><th scope="col">file</th><th scope="col">SHA-256'
-                     "</th></tr></thead><tbody>"]
+            parts = ['<p class="caption">Input files</p><div class="table-wrap"><table '
+                     'class="files"><thead><tr><th scope="col">file</th><th scope="col">'
+                     "SHA-256</th></tr></thead><tbody>"]
             for row in rows:
                 digest = _escape(row["sha256"]) if row["sha256"] is not None else ""
                 parts.append(
@@ -788,6 +787,18 @@ class HtmlReport:
 
 
 # -- private helpers ----------------------------------------------------------------------
+def _table_open(table_id: str, css_class: str, number: int, caption: str | None) -> str:
+    """Caption (a paragraph, so it wraps at the page width however wide the table), the
+    horizontally scrolling container and the opening table tag, labelled by the caption."""
+    attrs = f' class="{css_class}"' if css_class else ""
+    if not caption:
+        return f'<div class="table-wrap"><table{attrs} id="{_escape(table_id)}">'
+    label = _escape(f"{table_id}-caption")
+    return (f'<p class="caption" id="{label}">Table {number}. {_escape(caption)}</p>'
+            f'<div class="table-wrap"><table{attrs} id="{_escape(table_id)}" '
+            f'aria-labelledby="{label}">')
+
+
 def _rows_of(data: Any) -> tuple[list[Mapping[str, Any]], list[str]]:
     if hasattr(data, "to_dict") and hasattr(data, "columns"):
         columns = [str(c) for c in data.columns]
@@ -846,7 +857,7 @@ def _cell(
         if kind == "link":
             href = _escape(_relative_link(str(value), upward=False))
             return f'<td><a href="{href}">{_escape(value)}</a></td>'
-        return f'<td class="mono">{_escape(value)}</td>' if kind == "code" else (
+        return f'<td class="mono code">{_escape(value)}</td>' if kind == "code" else (
             f"<td>{_escape(value)}</td>")
     shown = value * factor if factor is not None else value
     text = _number_html(_format_value(shown, fmt))

@@ -19,7 +19,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from modalid.errors import OutputPathError
-from modalid.report.html import HtmlReport
+from modalid.report.html import HtmlReport, format_uncertainty, report_date
 
 EXTERNAL = re.compile(r"""(src\s*=\s*["']?\s*https?:|href\s*=\s*["']?\s*https?:|url\(\s*["']?"""
                       r"""\s*https?:|<script[^>]*\bsrc\s*=|@import|<link\b)""", re.IGNORECASE)
@@ -291,3 +291,109 @@ def test_links_are_relative_inside_the_report():
     for bad in ("https://example.org/x", "/etc/passwd", "../outside.html", "file:///x"):
         with pytest.raises(ValueError, match="relative path"):
             HtmlReport("index").links([(bad, "x")])
+
+
+@pytest.mark.parametrize(
+    ("value", "std", "text"),
+    [
+        (2546.1, 0.036077, "2546.100 \u00b1 0.036"),  # the issue's example
+        (2546.1073687766743, 0.03607656616699235, "2546.107 \u00b1 0.036"),
+        (2.497e8, 1.23e6, "(2.497 \u00b1 0.012)e8"),  # outside [1e-3, 1e6): one power of ten
+        (249683966.89802247, 82159.26130235143, "(2.49684 \u00b1 0.00082)e8"),
+        (0.032999034505559084, 1.4179458453589423e-05, "0.032999 \u00b1 0.000014"),
+        (1.4e-5, 2.345e-7, "(1.400 \u00b1 0.023)e-5"),
+        (0.033, 0.0996, "0.03 \u00b1 0.10"),  # std rounds up to 0.10: two digits, not 0.100
+        (51234.0, 1234.0, "51200 \u00b1 1200"),  # std >= 10: the value rounds to hundreds
+        (-0.5, 0.0123, "-0.500 \u00b1 0.012"),
+        (-0.0004, 0.01, "0.000 \u00b1 0.010"),  # no "-0.000"
+        (2546.1, 0.0, "2546.1 \u00b1 0"),  # exact value: the table default format
+    ],
+)
+def test_uncertainty_rounds_the_value_at_the_std_s_two_digits(value, std, text):
+    assert format_uncertainty(value, std) == text
+
+
+def test_uncertainty_digits_and_bad_input():
+    assert format_uncertainty(2546.1, 0.036077, digits=1) == "2546.10 \u00b1 0.04"
+    for value, std in ((math.nan, 1.0), (1.0, math.inf), (1.0, -0.1)):
+        with pytest.raises(ValueError, match="cannot format"):
+            format_uncertainty(value, std)
+    with pytest.raises(ValueError, match="digits"):
+        format_uncertainty(1.0, 0.1, digits=0)
+
+
+def test_uncertainty_cells_use_one_rounding_whatever_the_column_format():
+    rows = [{"k": "a", "k_t": 2.497e8, "k_t_std": 1.23e6, "x": -0.5, "x_std": 0.0123}]
+    text = HtmlReport("t").table(rows, ["k", "k_t", "x"], formats={"k_t": ".4g", "x": ".1f"},
+                                 uncertainty={"k_t": "k_t_std", "x": "x_std"},
+                                 row_keys="k").render()
+    cells = _cells(text)
+    assert cells["a.k_t"][1] == "(2.497 \u00b1 0.012)\u00d710<sup>8</sup>"
+    assert cells["a.x"][1] == "\u2212" + "0.500 \u00b1 0.012"  # typographic minus
+    assert cells["a.k_t"][2] == "1230000.0"  # the exact std stays in data-std
+
+
+def test_every_table_scrolls_in_its_own_container_and_its_caption_wraps_outside():
+    text = _report().render()
+    tables = re.findall(r"(.{0,200})<table\b([^>]*)>", text)
+    assert len(tables) == 2  # the pod table and the provenance's input files
+    for before, _ in tables:
+        assert before.endswith('<div class="table-wrap">')
+    assert ".table-wrap { max-width: 100%; overflow-x: auto;" in text
+    # the caption is a paragraph before the container, so a wide table never hides it
+    assert ('<p class="caption" id="pod-table-values-caption">Table 1. Identified pods</p>'
+            '<div class="table-wrap"><table id="pod-table-values" '
+            'aria-labelledby="pod-table-values-caption">') in text
+    assert "<caption" not in text
+
+
+def test_nav_links_may_go_up_but_never_off_disk_paths():
+    report = HtmlReport("platform", nav=[("../index.html", "run index")])
+    assert ('<header><nav class="pages" aria-label="Pages"><a href="../index.html">run index'
+            "</a></nav><h1") in report.render()
+    for bad in ("https://example.org/x", "/etc/passwd", "file:///x", "C:index.html"):
+        with pytest.raises(ValueError, match="relative path"):
+            HtmlReport("t", nav=[(bad, "x")])
+    assert "<nav class=\"pages\"" not in HtmlReport("t").render()
+
+
+def test_data_files_are_relative_links_by_file_name():
+    text = HtmlReport("t").data_files(["pod_table.csv", "platform/modes.json"]).render()
+    assert ('<p class="files"><span class="label">Data files:</span> '
+            '<a href="pod_table.csv">pod_table.csv</a> '
+            '<a href="platform/modes.json">modes.json</a></p>') in text
+    assert '<p class="files">' not in HtmlReport("t").data_files([]).render()
+    for bad in ("../x.csv", "/tmp/x.csv", "http://x.org/a.csv"):
+        with pytest.raises(ValueError, match="relative path inside"):
+            HtmlReport("t").data_files([bad])
+
+
+def test_table_kinds_link_and_code_cells():
+    rows = [{"file": "modes.csv", "sha256": "ab" * 32}]
+    text = HtmlReport("t").table(rows, kinds={"file": "link", "sha256": "code"}).render()
+    assert '<td><a href="modes.csv">modes.csv</a></td>' in text
+    assert f'<td class="mono code">{"ab" * 32}</td>' in text
+    assert "td.code { white-space: nowrap;" in text  # a digest stays on one line
+    with pytest.raises(ValueError, match="'link' or 'code'"):
+        HtmlReport("t").table(rows, kinds={"file": "bold"})
+    with pytest.raises(ValueError, match="relative path inside"):
+        HtmlReport("t").table([{"file": "/etc/passwd"}], kinds={"file": "link"})
+
+
+def test_long_paths_in_provenance_are_shortened_with_the_full_path_as_title():
+    path = "/work/main/datasets/pod_campaign/pod_closed.uff"
+    text = HtmlReport("t").provenance({
+        "files": [(path, "ab" * 32), ("data/closed.uff", "cd" * 32)],
+        "pod table origin": {"files": {path: "ab" * 32}, "campaign": "c"}}).render()
+    short = "\u2026/pod_campaign/pod_closed.uff"
+    assert f'<td class="mono"><span title="{path}">{short}</span></td>' in text
+    assert f'<dt><span title="files.{path}">files.{short}</span></dt>' in text
+    assert f'data-key="sha256:{path}"' in text  # the key keeps the full path
+    assert '<td class="mono">data/closed.uff</td>' in text  # short paths stay as they are
+    assert "<dt>campaign</dt><dd>c</dd>" in text
+    # the grid's name column is bounded and both columns wrap, so no key pushes the page wide
+    assert "grid-template-columns: fit-content(22rem) minmax(0, 1fr)" in text
+
+
+def test_report_date_is_minutes_in_utc():
+    assert re.fullmatch(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC", report_date())
