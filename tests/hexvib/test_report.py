@@ -71,16 +71,19 @@ def test_every_section_is_present(page):
         assert anchor in ids  # the table of contents points at real sections
 
 
-def test_figures_are_embedded_and_nothing_is_referenced(page):
+def test_figures_are_embedded_and_nothing_is_referenced(page, report_path):
     sources = re.findall(r'<img [^>]*src="([^"]+)"', page)
     assert len(sources) == N_FIGURES
     for source in sources:
         assert source.startswith("data:image/png;base64,")
         data = base64.b64decode(source.split(",", 1)[1], validate=True)
         assert data[:8] == b"\x89PNG\r\n\x1a\n"
-    # no external reference of any kind: only data: URIs and in-page anchors
-    for attribute in re.findall(r'(?:src|href|srcset|poster)="([^"]*)"', page):
-        assert attribute.startswith(("data:", "#")), attribute
+    # no external reference of any kind: only data: URIs, in-page anchors and links to the
+    # data files written beside the report
+    for attribute in re.findall(r'(?:src|srcset|poster)="([^"]*)"', page):
+        assert attribute.startswith("data:"), attribute
+    for link in re.findall(r'href="([^"]*)"', page):
+        assert link.startswith("#") or (report_path.parent / link).is_file(), link
     for forbidden in ("<script", "<link", "@import"):
         assert forbidden not in page
     assert not re.search(r"url\((?!\s*['\"]?data:)", page)

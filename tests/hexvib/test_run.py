@@ -52,7 +52,9 @@ def test_identification_report_values_match_the_json(job):
     for section in ("summary", "pod-table", "test-closed", "test-semi_open", "test-open",
                     "provenance"):
         assert f'id="{section}"' in html
-    assert not re.search(r'(src|href)="(?!data:|#)', html)  # every figure embedded as data
+    assert not re.search(r'src="(?!data:)', html)  # every figure embedded as data
+    for link in re.findall(r'href="(?!#)([^"]+)"', html):
+        assert (folder / link).resolve().is_file(), link  # data files, the run index
     assert html.count('src="data:image/png;base64,') >= 7
     cells = dict(re.findall(r'data-key="([^"]+)" data-value="([^"]+)"', html))
     for test in campaign["tests"]:
