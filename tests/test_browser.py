@@ -121,3 +121,44 @@ def _tiny_png() -> bytes:
 def test_missing_file_is_a_browser_error(tmp_path):
     with pytest.raises(browser.BrowserError, match="no such file"):
         browser.dump_dom(tmp_path / "absent.html", browser=BROWSER)
+
+
+WIDE_COLUMNS = [f"column_{i:02d}_with_a_long_name" for i in range(16)]
+LONG_PATH = "/work/laboratory/campaigns/2026/hexapod_table/pods/records/pod_closed_long_name.uff"
+
+
+def _wide_page(folder):
+    """A page with what used to stick out at 900 px: a 16-column table, long paths."""
+    report = HtmlReport("Layout at 900 px", nav=[("../index.html", "run index")])
+    report.section("Wide", id="wide-section").table(
+        [{c: 1234.5678 * (i + 1) for c in WIDE_COLUMNS} for i in range(3)],
+        units={c: "N s/m" for c in WIDE_COLUMNS}, caption="A table wider than the window "
+        "whose caption is a long sentence that must wrap at the page width", id="wide")
+    report.table([{"file": "modes.csv", "sha256": "ab" * 32}],
+                 kinds={"file": "link", "sha256": "code"}, id="digests")
+    report.provenance({"files": [(LONG_PATH, "cd" * 32)],
+                       "pod table origin": {"files": {LONG_PATH: "cd" * 32}}})
+    return report.write(folder / "wide.html")
+
+
+@pytest.mark.parametrize("width", [900, 1400])
+def test_nothing_sticks_out_of_the_window_except_inside_scroll_containers(tmp_path, width):
+    page = _wide_page(tmp_path)
+    seen = browser.check_page(page, browser=BROWSER, timeout=TIMEOUT,
+                              window_size=(width, 1600))
+    assert seen.viewport_width == width
+    assert seen.overflowing == ()
+    assert seen.page_size[0] == width  # the page itself never scrolls sideways
+    assert seen.resources == ()  # the nav and file links are navigation, not loads
+    assert seen.ok
+
+
+def test_layout_check_finds_a_table_that_is_not_in_a_scroll_container(tmp_path):
+    # negative control: the same page with the containers' scrolling switched off
+    page = _wide_page(tmp_path)
+    text = page.read_text(encoding="utf-8")
+    assert ".table-wrap { max-width: 100%; overflow-x: auto;" in text
+    page.write_text(text.replace("overflow-x: auto;", "overflow-x: visible;"), encoding="utf-8")
+    seen = browser.check_page(page, browser=BROWSER, timeout=TIMEOUT, window_size=(900, 1600))
+    assert "table#wide" in seen.overflowing
+    assert seen.page_size[0] > 900

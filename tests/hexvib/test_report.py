@@ -191,8 +191,10 @@ def test_an_input_file_is_never_overwritten(study, tmp_path):
 @pytest.mark.skipif(BROWSER is None, reason="no chromium browser on this machine: install it "
                     "(apt-get install -y chromium) or set MODALID_BROWSER")
 def test_report_renders_in_a_real_browser(report_path, tmp_path):
-    seen = browser.check_page(report_path, browser=BROWSER, timeout=TIMEOUT)
+    seen = browser.check_page(report_path, browser=BROWSER, timeout=TIMEOUT,
+                              window_size=(900, 1600))
     assert seen.ok, (seen.broken_images, seen.broken_anchors, seen.resources, seen.console)
+    assert seen.overflowing == ()  # at 900 px wide tables scroll in place, nothing is cut
     assert seen.title == "Hexapod table: platform vibration report"
     assert seen.n_images == N_FIGURES
     assert all(s in seen.ids for s in SECTIONS)
