@@ -166,6 +166,8 @@ def _number_html(text: str) -> str:
     if match is None:
         return _escape(text.replace("-", "\u2212"))
     mantissa, sign, exponent = match.groups()
+    if exponent == "0":  # 0.000e+00, 1.5e+00: no x10^0
+        return _escape(mantissa.replace("-", "\u2212"))
     minus = "\u2212" if sign == "-" else ""
     return (
         f"{_escape(mantissa.replace('-', chr(0x2212)))}\u00d710<sup>{minus}{_escape(exponent)}"

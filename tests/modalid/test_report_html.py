@@ -397,3 +397,12 @@ def test_long_paths_in_provenance_are_shortened_with_the_full_path_as_title():
 
 def test_report_date_is_minutes_in_utc():
     assert re.fullmatch(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC", report_date())
+
+
+def test_exponent_zero_is_not_shown():
+    text = HtmlReport("t").table([{"k": "a", "x": 0.0, "y": 1.5, "z": -2.5e-7}], row_keys="k",
+                                 formats={"x": ".3e", "y": ".2e", "z": ".2e"}).render()
+    cells = _cells(text)
+    assert cells["a.x"][1] == "0.000"  # not 0.000x10^0
+    assert cells["a.y"][1] == "1.50"
+    assert cells["a.z"][1] == "\u22122.50\u00d710<sup>\u22127</sup>"
