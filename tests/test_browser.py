@@ -135,7 +135,7 @@ def _wide_page(folder):
         units={c: "N s/m" for c in WIDE_COLUMNS}, caption="A table wider than the window "
         "whose caption is a long sentence that must wrap at the page width", id="wide")
     report.table([{"file": "modes.csv", "sha256": "ab" * 32}],
-                 kinds={"file": "link", "sha256": "code"}, id="digests")
+                 kinds={"file": "link", "sha256": "digest"}, id="digests")
     report.provenance({"files": [(LONG_PATH, "cd" * 32)],
                        "pod table origin": {"files": {LONG_PATH: "cd" * 32}}})
     return report.write(folder / "wide.html")

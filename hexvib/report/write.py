@@ -363,7 +363,8 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
                      "below.")
     report.table([{"file": name, "content": text, "sha256": digest}
                   for name, text, digest in files], columns=["file", "content", "sha256"],
-                 headers={"sha256": "SHA-256"}, kinds={"file": "link", "sha256": "code"},
+                 headers={"sha256": "SHA-256 (first 16 digits)"},
+                 kinds={"file": "link", "sha256": "digest"},
                  caption="Data files", id="output-files")
     extra: dict[str, Any] = {"study settings": _settings_text(study)}
     if study.pods.provenance:

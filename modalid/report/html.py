@@ -59,7 +59,8 @@ _LONG_PATH = re.compile(r"(?:[A-Za-z]:)?(?:[\\/][^\s\\/]+){3,}")  # 3 or more pa
 _PATH_SHOWN = 2  # path components shown of a long path; the full path is the title
 
 Format = str | Callable[[Any], str]
-TextKind = Literal["link", "code"]
+TextKind = Literal["link", "code", "digest"]
+_DIGEST_SHOWN = 16  # hex digits of a digest shown in a "digest" cell; the title holds all
 
 _CSS = """
 :root { --ink: #1b1f24; --muted: #5b6470; --rule: #d0d5db; --head: #f0f2f5;
@@ -510,8 +511,9 @@ class HtmlReport:
         kinds : mapping, optional
             Column name -> how its text cells are shown: ``"link"``, the text is a relative
             path inside the report's folder and links to it (as :meth:`links`); ``"code"``,
-            monospace on one line (digests, identifiers; a table too wide for the page
-            scrolls in its container).
+            monospace on one line (identifiers; a table too wide for the page scrolls in its
+            container); ``"digest"``, a hash shown by its first 16 hex digits, monospace, the
+            full text in the cell's title (tooltip).
         caption : str, optional
             Table caption, numbered ("Table 2. ...").
         id : str, optional
@@ -526,9 +528,10 @@ class HtmlReport:
         keys = _row_keys(rows, row_keys)
         headers, units = dict(headers or {}), dict(units or {})
         formats, scale, kinds = dict(formats or {}), dict(scale or {}), dict(kinds or {})
-        bad = sorted(k for k, v in kinds.items() if v not in ("link", "code"))
+        bad = sorted(k for k, v in kinds.items() if v not in ("link", "code", "digest"))
         if bad:
-            raise ValueError(f"table kinds must be 'link' or 'code', not for columns {bad}")
+            raise ValueError("table kinds must be 'link', 'code' or 'digest', not for columns "
+                             f"{bad}")
         for name, mapping in (("units", units), ("formats", formats), ("scale", scale),
                               ("uncertainty", uncertainty), ("headers", headers),
                               ("kinds", kinds)):
@@ -859,7 +862,10 @@ def _cell(
         if kind == "link":
             href = _escape(_relative_link(str(value), upward=False))
             return f'<td><a href="{href}">{_escape(value)}</a></td>'
-        return f'<td class="mono code">{_escape(value)}</td>' if kind == "code" else (
+        if kind == "digest" and len(str(value)) > _DIGEST_SHOWN:
+            return (f'<td class="mono code" title="{_escape(value)}">'
+                    f"{_escape(str(value)[:_DIGEST_SHOWN])}\u2026</td>")
+        return f'<td class="mono code">{_escape(value)}</td>' if kind in ("code", "digest") else (
             f"<td>{_escape(value)}</td>")
     shown = value * factor if factor is not None else value
     text = _number_html(_format_value(shown, fmt))

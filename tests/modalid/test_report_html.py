@@ -369,12 +369,14 @@ def test_data_files_are_relative_links_by_file_name():
 
 
 def test_table_kinds_link_and_code_cells():
-    rows = [{"file": "modes.csv", "sha256": "ab" * 32}]
-    text = HtmlReport("t").table(rows, kinds={"file": "link", "sha256": "code"}).render()
+    rows = [{"file": "modes.csv", "sha256": "ab" * 32, "id": "c1-m2"}]
+    text = HtmlReport("t").table(rows, kinds={"file": "link", "sha256": "digest",
+                                              "id": "code"}).render()
     assert '<td><a href="modes.csv">modes.csv</a></td>' in text
-    assert f'<td class="mono code">{"ab" * 32}</td>' in text
-    assert "td.code { white-space: nowrap;" in text  # a digest stays on one line
-    with pytest.raises(ValueError, match="'link' or 'code'"):
+    assert f'<td class="mono code" title="{"ab" * 32}">{"ab" * 8}\u2026</td>' in text
+    assert '<td class="mono code">c1-m2</td>' in text
+    assert "td.code { white-space: nowrap;" in text  # on one line
+    with pytest.raises(ValueError, match="'link', 'code' or 'digest'"):
         HtmlReport("t").table(rows, kinds={"file": "bold"})
     with pytest.raises(ValueError, match="relative path inside"):
         HtmlReport("t").table([{"file": "/etc/passwd"}], kinds={"file": "link"})
