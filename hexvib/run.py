@@ -121,7 +121,8 @@ def run_main_job(
     with atomic_directory(folder, inputs=inputs) as temporary:
         (temporary / "identification").mkdir()
         write_campaign_outputs(result, temporary / "identification",
-                               nav=subreport_nav("identification"))
+                               nav=subreport_nav("identification",
+                                                 platform=result.pod_table is not None))
         if result.pod_table is not None:
             say("[2/3] platform study: Table 2 modes, workspace maps, Section 4 harmonic case, "
                 "milling sweeps")

@@ -20,7 +20,10 @@
     :func:`modalid.io.uff.write_uff_frf`.
 
 Every file is written atomically (temporary file, then rename); the HTML is written last.
-:func:`write_platform_data` writes the data files alone (same bytes).
+:func:`write_platform_data` writes the data files alone (same bytes). Each section of the
+page links the data files that hold what it shows; in a run of the main job a ``nav`` bar
+links the run's index and identification report, and :mod:`hexvib.report.index` writes the
+index (results at a glance, links to every page and data file).
 """
 
 from hexvib.report.tables import TABLES, UFF_NAME, platform_tables

@@ -49,25 +49,30 @@ FAMILIES: Mapping[str, tuple[ModeLabel, ...]] = {
 }
 
 
-def subreport_nav(page: Literal["identification", "platform"]) -> list[tuple[str, str]]:
+def subreport_nav(page: Literal["identification", "platform"], *, platform: bool = True
+                  ) -> list[tuple[str, str]]:
     """Links from a sub-report of a run to the index and the page beside it.
 
     Parameters
     ----------
     page : {"identification", "platform"}
         The sub-report the links are for (each lives in its own folder of the run).
+    platform : bool
+        Whether the run writes a platform report (no pod table, no platform study): the
+        identification report links it only then.
 
     Returns
     -------
     list of (path, text)
-        For :class:`~modalid.report.html.HtmlReport`'s ``nav``. The identification report
-        links the index only: it is written before the platform study runs, which may not.
+        For :class:`~modalid.report.html.HtmlReport`'s ``nav``.
     """
+    if page not in ("identification", "platform"):
+        raise ValueError(f"page must be 'identification' or 'platform', got {page!r}")
     links = [(f"../{INDEX_NAME}", "\u2190 run index")]
     if page == "platform":
         links.append((f"../{IDENTIFICATION_PAGE}", "identification report"))
-    elif page != "identification":
-        raise ValueError(f"page must be 'identification' or 'platform', got {page!r}")
+    elif platform:
+        links.append((f"../{PLATFORM_PAGE}", "platform report"))
     return links
 
 

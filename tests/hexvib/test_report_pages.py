@@ -168,7 +168,12 @@ def test_index_is_dated_and_the_data_files_are_not(index, run_folder):
 
 
 def test_subreports_link_back_to_the_index():
-    assert subreport_nav("identification") == [("../index.html", "\u2190 run index")]
+    assert subreport_nav("identification") == [
+        ("../index.html", "\u2190 run index"), ("../platform/platform_report.html",
+                                                "platform report")]
+    # no pod table, no platform study: no link to a page that is not written
+    assert subreport_nav("identification", platform=False) == [
+        ("../index.html", "\u2190 run index")]
     assert subreport_nav("platform") == [
         ("../index.html", "\u2190 run index"),
         ("../identification/identification_report.html", "identification report")]
