@@ -567,6 +567,7 @@ class HtmlReport:
         *,
         units: Mapping[str, str] | None = None,
         formats: Mapping[str, Format] | None = None,
+        scale: Mapping[str, float] | None = None,
         keys: Mapping[str, str] | None = None,
         caption: str | None = None,
         id: str | None = None,
@@ -581,6 +582,8 @@ class HtmlReport:
             Name -> unit, shown after the name.
         formats : mapping, optional
             Name -> format spec or callable.
+        scale : mapping, optional
+            Name -> factor applied for display only, as for :meth:`table`.
         keys : mapping, optional
             Name -> data-key of the value cell, for values a test matches against JSON.
         caption, id : str, optional
@@ -588,6 +591,7 @@ class HtmlReport:
         """
         pairs = list(items.items()) if isinstance(items, Mapping) else list(items)
         units, formats, keys = dict(units or {}), dict(formats or {}), dict(keys or {})
+        scale = dict(scale or {})
         self._n_tables += 1
         table_id = self._unique_id(id, f"table-{self._n_tables}")
         parts = [_table_open(table_id, "kv", self._n_tables, caption)]
@@ -596,7 +600,8 @@ class HtmlReport:
             unit = units.get(name)
             unit_html = f' <span class="unit">[{_escape(unit)}]</span>' if unit else ""
             parts.append(f'<tr><th scope="row">{_escape(name)}{unit_html}</th>')
-            parts.append(_cell(value, key=keys.get(name), fmt=formats.get(name)))
+            parts.append(_cell(value, key=keys.get(name), fmt=formats.get(name),
+                               factor=scale.get(name)))
             parts.append("</tr>")
         parts.append("</tbody></table></div>")
         self._blocks.append("".join(parts))

@@ -82,7 +82,8 @@ def _test_section(report: HtmlReport, test: TestResult, entry: dict[str, Any],
                         "line spacing": test.frf.df, "window": spec.settings.get("window")})
     report.key_values(
         summary,
-        units={"pod length": "m", "sampling rate": "Hz", "duration": "s", "line spacing": "Hz"},
+        units={"pod length": "mm", "sampling rate": "Hz", "duration": "s", "line spacing": "Hz"},
+        scale={"pod length": 1e3},
         keys={"pod length": f"tests.{spec.id}.pod_length"},
         caption=f"Record and FRF settings of test {spec.id}",
     )

@@ -408,3 +408,10 @@ def test_exponent_zero_is_not_shown():
     assert cells["a.x"][1] == "0.000"  # not 0.000x10^0
     assert cells["a.y"][1] == "1.50"
     assert cells["a.z"][1] == "\u22122.50\u00d710<sup>\u22127</sup>"
+
+
+def test_key_values_scale_the_display_not_the_data_value():
+    text = HtmlReport("t").key_values({"pod length": 0.7602}, units={"pod length": "mm"},
+                                      scale={"pod length": 1e3},
+                                      keys={"pod length": "tests.closed.pod_length"}).render()
+    assert _cells(text)["tests.closed.pod_length"] == ("0.7602", "760.2", None)
