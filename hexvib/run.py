@@ -21,7 +21,6 @@ identification report and its outputs are written in every case, with the reason
 
 from __future__ import annotations
 
-import datetime as dt
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -31,14 +30,13 @@ from modalid_datasets import dataset_path
 
 from hexvib.errors import HexvibError
 from hexvib.report import write_platform_report
+from hexvib.report.index import subreport_nav, write_index
 from hexvib.study import PlatformStudy, StudySettings, run_platform_study
 from modalid.campaign import CampaignResult, run_campaign
 from modalid.errors import ModalidError
 from modalid.io.atomic import atomic_directory, check_output_folder
-from modalid.io.results import package_versions
 from modalid.manifest import read_manifest
 from modalid.podtable import PodTable
-from modalid.report.html import HtmlReport
 from modalid.report.identification import write_campaign_outputs
 
 __all__ = ["MainJobResult", "bundled_manifest", "run_main_job"]
@@ -81,39 +79,6 @@ class MainJobResult:
     def ok(self) -> bool:
         """Whether every test was identified and the platform study computed everything."""
         return self.campaign.ok and self.study is not None and self.study.complete
-
-
-def _index(result: CampaignResult, study: PlatformStudy | None,
-           flags: list[tuple[str, str]], seconds: float) -> HtmlReport:
-    report = HtmlReport(f"Hexapod table vibration study: {result.manifest.name}",
-                        subtitle=result.manifest.description or None)
-    report.section("Reports", id="reports")
-    links = [("identification/identification_report.html",
-              "Identification: pod tests, FRFs, fits, K_T(L) and C_T(L)")]
-    if study is not None:
-        links.append(("platform/platform_report.html",
-                      "Platform: natural frequencies, mode shapes, harmonic response, milling "
-                      "vibration, safe-operation map, comparison with the paper"))
-    report.links(links)
-    report.paragraph("Beside each report: its tables as CSV and JSON (with units) and the FRFs "
-                     "as UFF 58.")
-    report.flags(flags or [("ok", "every stage succeeded")], caption="Status")
-    report.section("Pod table used by the platform model", id="pod-table")
-    if result.pod_table is not None:
-        table = result.pod_table
-        rows = [{"label": table.labels[i] if table.labels else str(i),
-                 "pod_length": float(table.pod_length[i]), "k_t": float(table.k_t[i]),
-                 "c_t": float(table.c_t[i])} for i in range(table.n_rows)]
-        report.table(rows, units={"pod_length": "mm", "k_t": "N/m", "c_t": "N s/m"},
-                     scale={"pod_length": 1e3}, caption="K_T and C_T per tested pod length")
-    report.provenance({
-        "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
-        "files": [(str(t.spec.record), t.record.source.sha256 if t.record and t.record.source
-                   else None) for t in result.tests],
-        "settings": {"wall time [s]": round(seconds, 1)},
-        "versions": package_versions(),
-    })
-    return report
 
 
 def run_main_job(
@@ -173,7 +138,6 @@ def run_main_job(
     study = None
     with atomic_directory(folder, inputs=inputs) as temporary:
         (temporary / "identification").mkdir()
-        write_campaign_outputs(result, temporary / "identification")
         pods, why = _study_pods(result, constant_pods)
         if pods is not None:
             say("[2/3] platform study: Table 2 modes, workspace maps, Section 4 harmonic case, "
@@ -183,6 +147,8 @@ def run_main_job(
                                            progress=progress)
             except (HexvibError, ModalidError) as err:
                 why = f"platform study failed: {' '.join(str(err).split())}"
+        write_campaign_outputs(result, temporary / "identification",
+                               nav=subreport_nav("identification", platform=study is not None))
         if study is not None:
             for note in study.coverage_notes():
                 say(f"      {note}")
@@ -190,12 +156,13 @@ def run_main_job(
             say("[3/3] reports")
             (temporary / "platform").mkdir()
             write_platform_report(study, temporary / "platform",
-                                  provenance={"pod table": "identification/pod_table.csv"})
+                                  provenance={"pod table": "identification/pod_table.csv"},
+                                  nav=subreport_nav("platform"))
         else:
             flags.append(("error", f"no platform study: {why}"))
             say(f"[2/3] no platform study: {why}" if pods is None else f"      {why}")
         seconds = time.perf_counter() - start
-        _index(result, study, flags, seconds).write(temporary / "index.html")
+        write_index(result, study, temporary, flags=flags, seconds=seconds)
     return MainJobResult(folder, result, study, time.perf_counter() - start,
                          tuple(text for _, text in flags))
 
