@@ -13,9 +13,12 @@ Format (the bundled ``datasets/paper_table1.csv`` is an example)::
   ``Hz`` / ``kHz``; damping ratio ``1`` or ``%``; stiffness ``N/m``, ``N/mm``, ``N/um``,
   ``kN/mm``, ``MN/m``; damping ``N s/m``, ``N s/mm``, ``kN s/m``. Values are converted to SI
   once, here.
-* A row with the wrong number of fields, an empty or non-numeric value, or a value the
-  :class:`~modalid.podtable.PodTable` rejects raises :class:`~modalid.errors.PodTableError`
-  naming the file and line. Rows are sorted by length; repeated lengths must agree.
+* A row with the wrong number of fields, an empty or non-numeric value, NaN / inf, a length,
+  stiffness or frequency <= 0, a damping, damping ratio or standard deviation < 0, or a pod
+  length not above the one of the row before (rows sorted by increasing length, one row per
+  length: a unit slip in one row would otherwise silently reorder the table) raises
+  :class:`~modalid.errors.PodTableError` naming the file and line. The file is UTF-8 text;
+  other bytes raise :class:`~modalid.errors.InputFileError` naming the line.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from __future__ import annotations
 import csv
 import io
 import re
-from decimal import Decimal, InvalidOperation
+from decimal import Decimal, DecimalException
 from pathlib import Path
 from typing import Any
 
@@ -160,14 +163,11 @@ def read_podtable_csv(
     ([0.7602, 0.86455, 0.9689], ('closed', 'semi-open', 'open'))
     """
     file = require_file(path)
-    try:
-        text = file.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputFileError(file, f"cannot read pod table: {err}") from err
     comments: list[str] = []
     columns: list[tuple[str, float]] | None = None
     rows: list[dict[str, Any]] = []
-    for number, fields in _numbered_rows(text):
+    lines: list[int] = []
+    for number, fields in _numbered_rows(file):
         if fields[0].lstrip().startswith("#"):
             comments.append(",".join(fields).lstrip()[1:].strip())
             continue
@@ -178,29 +178,18 @@ def read_podtable_csv(
             raise PodTableError(
                 f"{file}, line {number}: {len(fields)} fields, the header has {len(columns)}"
             )
-        row: dict[str, Any] = {}
-        for (name, factor), raw in zip(columns, fields, strict=True):
-            value = raw.strip()
-            if name == "label":
-                row["label"] = value
-                continue
-            if not value:
-                raise PodTableError(f"{file}, line {number}: empty value in column {name}")
-            try:
-                row[name] = _to_si(value, factor)
-            except (InvalidOperation, ValueError) as err:
-                raise PodTableError(
-                    f"{file}, line {number}: '{value}' in column {name} is not a number"
-                ) from err
-            if not np.isfinite(row[name]):
-                raise PodTableError(f"{file}, line {number}: {name} is {value}")
-        for name in ("pod_length", "k_t"):
-            if row[name] <= 0:
-                raise PodTableError(f"{file}, line {number}: {name} must be > 0, got "
-                                    f"{fields[[c for c, _ in columns].index(name)].strip()}")
-        if row["c_t"] < 0:
-            raise PodTableError(f"{file}, line {number}: c_t must be >= 0")
+        row = _parse_row(columns, fields, file, number)
+        if rows and row["pod_length"] <= rows[-1]["pod_length"]:
+            same = row["pod_length"] == rows[-1]["pod_length"]
+            raise PodTableError(
+                f"{file}, line {number}: pod length {row['pod_length']:g} m "
+                + (f"repeats line {lines[-1]} (one row per length; merge repeated tests "
+                   "before writing the table)" if same else
+                   f"is below {rows[-1]['pod_length']:g} m of line {lines[-1]} (rows must be "
+                   "sorted by increasing pod length; a unit slip reorders them)")
+            )
         rows.append(row)
+        lines.append(number)
     if columns is None:
         raise PodTableError(f"{file}: no header line")
     if not rows:
@@ -212,14 +201,51 @@ def read_podtable_csv(
         raise PodTableError(f"{file}: {err}") from err
 
 
-def _numbered_rows(text: str) -> list[tuple[int, list[str]]]:
-    """(line number, fields) of the non-blank lines of a CSV text."""
+# value columns that must be > 0, and those that must be >= 0
+_POSITIVE = ("pod_length", "k_t", "f_n")
+_NON_NEGATIVE = ("c_t", "zeta", *_STD_COLUMNS)
+
+
+def _parse_row(
+    columns: list[tuple[str, float]], fields: list[str], file: Path, number: int
+) -> dict[str, Any]:
+    """One data row in SI units; PodTableError naming the line for a bad value."""
+    row: dict[str, Any] = {}
+    for (name, factor), raw in zip(columns, fields, strict=True):
+        value = raw.strip()
+        if name == "label":
+            row["label"] = value
+            continue
+        if not value:
+            raise PodTableError(f"{file}, line {number}: empty value in column {name}")
+        try:
+            row[name] = _to_si(value, factor)
+        except (DecimalException, ValueError) as err:
+            raise PodTableError(
+                f"{file}, line {number}: '{value}' in column {name} is not a number"
+            ) from err
+        if not np.isfinite(row[name]):
+            raise PodTableError(f"{file}, line {number}: {name} is {value}")
+        if name in _POSITIVE and row[name] <= 0:
+            raise PodTableError(f"{file}, line {number}: {name} must be > 0, got {value}")
+        if name in _NON_NEGATIVE and row[name] < 0:
+            raise PodTableError(f"{file}, line {number}: {name} must be >= 0, got {value}")
+    return row
+
+
+def _numbered_rows(file: Path) -> list[tuple[int, list[str]]]:
+    """(line number, fields) of the non-blank lines of a CSV file (UTF-8, optional BOM)."""
     out = []
-    for number, line in enumerate(text.splitlines(), start=1):
+    for number, raw in enumerate(file.read_bytes().splitlines(), start=1):
+        try:
+            line = (raw.removeprefix(b"\xef\xbb\xbf") if number == 1 else raw).decode("utf-8")
+        except UnicodeDecodeError as err:
+            raise InputFileError(file, f"byte 0x{raw[err.start]:02x} at column {err.start + 1} "
+                                 "is not UTF-8 text (save the file as UTF-8)",
+                                 f"line {number}") from err
         if not line.strip():
             continue
-        fields = next(csv.reader([line]))
-        out.append((number, fields))
+        out.append((number, next(csv.reader([line]))))
     return out
 
 

@@ -42,7 +42,7 @@ def test_units_are_converted_to_si(tmp_path):
     assert table.provenance["comments"] == ["other units"]
 
 
-def test_rows_are_sorted_and_round_trip_exactly(tmp_path):
+def test_rows_round_trip_exactly(tmp_path):
     table = PodTable(pod_length=[0.7602, 0.81234567891, 0.9689], k_t=[2.5e8, 1.7e8, 1.05e8],
                      c_t=[1031.0, 800.5, 366.0], f_n=[2546.0, 2500.0, 2368.0],
                      zeta=[0.033, 0.034, 0.027], f_n_std=[5.0, 4.0, 3.0],
@@ -54,9 +54,6 @@ def test_rows_are_sorted_and_round_trip_exactly(tmp_path):
                  "c_t_std"):
         np.testing.assert_array_equal(getattr(again, name), getattr(table, name))  # bit exact
     assert again.labels == table.labels
-    shuffled = _write(tmp_path, HEADER + "open,968.9,2368,0.027,1.05e8,366\n"
-                      "closed,760.2,2546,0.033,2.50e8,1031\n", "shuffled.csv")
-    assert read_podtable_csv(shuffled).labels == ("closed", "open")
 
 
 def test_writer_never_overwrites_its_source(tmp_path):
@@ -80,7 +77,22 @@ def test_writer_never_overwrites_its_source(tmp_path):
         (HEADER + "closed,760.2,2546,0.033,-2e8,1031\n", "line 2: k_t must be > 0"),
         (HEADER + "closed,760.2,2546,0.033,nan,1031\n", "k_t is nan"),
         (HEADER + "a,760.2,2546,0.033,2.5e8,1031\nb,760.2,2546,0.033,2.4e8,1031\n",
-         "conflicting k_t"),
+         "line 3: pod length 0.7602 m repeats line 2"),
+        (HEADER + "a,760.2,2546,0.033,2.5e8,1031\nb,760.2,2546,0.033,2.5e8,1031\n",
+         "line 3: pod length 0.7602 m repeats line 2"),
+        # a unit slip (86.455 for 864.55 mm) must not silently reorder the table
+        (HEADER + "a,760.2,2546,0.033,2.5e8,1031\nb,86.455,2466,0.037,1.46e8,726\n",
+         "line 3: pod length 0.086455 m is below 0.7602 m of line 2"),
+        (HEADER + "closed,-760.2,2546,0.033,2.50e8,1031\n", "line 2: pod_length must be > 0"),
+        (HEADER + "closed,nan,2546,0.033,2.50e8,1031\n", "line 2: pod_length is nan"),
+        (HEADER + "closed,760.2,0,0.033,2.50e8,1031\n", "line 2: f_n must be > 0"),
+        (HEADER + "closed,760.2,2546,-0.033,2.50e8,1031\n", "line 2: zeta must be >= 0"),
+        (HEADER + "closed,760.2,2546,0.033,2.50e8,1e99999999999999999999\n",
+         "line 2: '1e99999999999999999999' in column c_t is not a number"),
+        (HEADER + "closed,760.2,2546,0.033,2.50e8,1e400\n", "line 2: c_t is 1e400"),
+        (HEADER + "closed,760.2,2546,0.033,2.50e8,sNaN\n", "line 2: 'sNaN' in column c_t"),
+        ("label,pod_length [mm],k_t [N/m],c_t [N s/m],k_t_std [N/m]\n"
+         "closed,760.2,2.50e8,1031,-1\n", "line 2: k_t_std must be >= 0"),
         (HEADER, "no data rows"),
         ("# only a comment\n", "no header"),
     ],
@@ -90,6 +102,31 @@ def test_bad_tables_raise_pod_table_error(tmp_path, text, match):
     with pytest.raises(PodTableError, match=match) as info:
         read_podtable_csv(path)
     assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize("data", [HEADER.encode() + b"caf\xe9,760.2,2546,0.033,2.50e8,1031\n",
+                                  b"# \xff\n" + HEADER.encode()])
+def test_non_utf8_bytes_name_the_line(tmp_path, data):
+    path = tmp_path / "pods.csv"
+    path.write_bytes(data)
+    line = 2 if data.startswith(b"label") else 1
+    with pytest.raises(InputFileError, match=rf"pods.csv \(line {line}\): byte 0x.. at column"):
+        read_podtable_csv(path)
+
+
+def test_crlf_and_bom_are_read(tmp_path):
+    text = ("\ufeff# Table 1\r\n" + HEADER.replace("\n", "\r\n")
+            + "closed,760.2,2546,0.033,2.50e8,1031\r\n")
+    path = tmp_path / "pods.csv"
+    path.write_bytes(text.encode("utf-8"))
+    table = read_podtable_csv(path)
+    assert table.labels == ("closed",)
+    assert table.k_t.tolist() == [2.5e8]
+
+
+def test_a_folder_is_not_a_table(tmp_path):
+    with pytest.raises(InputFileError, match="not a file"):
+        read_podtable_csv(tmp_path)
 
 
 def test_missing_file(tmp_path):
