@@ -187,13 +187,21 @@ class _Extreme:
 
 
 class _Accumulator:
-    """One channel's streaming statistics (Chan et al. pairwise mean / variance update)."""
+    """One channel's streaming statistics (Chan et al. pairwise mean / variance update).
+
+    The running mean and sum of squared deviations are kept in units of ``scale``, a power of
+    two at least half the largest magnitude seen so far, so that samples near the largest
+    float (1e308) give finite statistics instead of overflowing: every stored value is then
+    below 2 in magnitude (the squared deviations below 16 per sample), and the power-of-two
+    rescaling is exact.
+    """
 
     def __init__(self) -> None:
         self.n = 0
         self.n_bad = 0
-        self.mean = 0.0
-        self.m2 = 0.0
+        self.scale = 1.0
+        self.mean = 0.0  # [scale]
+        self.m2 = 0.0  # [scale**2]
         self.high = _Extreme(+1.0)
         self.low = _Extreme(-1.0)
 
@@ -201,9 +209,17 @@ class _Accumulator:
         finite = row[np.isfinite(row)]
         self.n_bad += row.size - finite.size
         if finite.size:
+            largest = float(np.max(np.abs(finite)))
+            if largest > self.scale:
+                scale = float(np.ldexp(1.0, int(np.frexp(largest)[1]) - 1))
+                ratio = self.scale / scale
+                self.mean *= ratio
+                self.m2 *= ratio * ratio
+                self.scale = scale
+            scaled = finite / self.scale
             count = finite.size
-            mean = float(np.mean(finite))
-            m2 = float(np.sum((finite - mean) ** 2))
+            mean = float(np.mean(scaled))
+            m2 = float(np.sum((scaled - mean) ** 2))
             total = self.n + count
             delta = mean - self.mean
             self.mean += delta * count / total
@@ -211,6 +227,12 @@ class _Accumulator:
             self.n = total
         self.high.update(row)
         self.low.update(row)
+
+    def moments(self) -> tuple[float, float, float]:
+        """Mean, standard deviation and RMS of the finite samples (finite whenever they are)."""
+        mean = self.mean * self.scale
+        std = float(np.sqrt(self.m2 / self.n)) * self.scale
+        return mean, std, float(np.hypot(mean, std))
 
 
 def assess_quality(
@@ -273,8 +295,7 @@ def _channel_quality(
 ) -> ChannelQuality:
     n_total = acc.n + acc.n_bad
     has_data = acc.n > 0
-    std = float(np.sqrt(acc.m2 / acc.n)) if has_data else 0.0
-    mean = acc.mean if has_data else float("nan")
+    mean, std, rms = acc.moments() if has_data else (float("nan"), 0.0, float("nan"))
     maximum = acc.high.value if has_data else float("nan")
     minimum = -acc.low.value if has_data else float("nan")
     flags: list[str] = []
@@ -297,7 +318,7 @@ def _channel_quality(
         n_nonfinite=acc.n_bad,
         mean=mean,
         std=std,
-        rms=float(np.sqrt(mean**2 + std**2)) if has_data else float("nan"),
+        rms=rms,
         peak=max(abs(maximum), abs(minimum)) if has_data else float("nan"),
         minimum=minimum,
         maximum=maximum,
