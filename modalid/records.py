@@ -94,6 +94,9 @@ class Source:
         Settings of the step that produced the data (estimator, window, ...).
     parents : tuple of Source
         Sources this one was derived from.
+    skipped : tuple of (int, str)
+        Datasets of the file that were not read, as (set index, reason): a UFF set of another
+        dataset or function type. Nothing is left out of a record or FRF without a word here.
     """
 
     path: str | None = None
@@ -101,14 +104,23 @@ class Source:
     datasets: tuple[int, ...] = ()
     settings: Mapping[str, Any] = field(default_factory=dict)
     parents: tuple[Source, ...] = ()
+    skipped: tuple[tuple[int, str], ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "settings", MappingProxyType(dict(self.settings)))
+        skipped = tuple((int(index), str(reason)) for index, reason in self.skipped)
+        object.__setattr__(self, "skipped", skipped)
 
     @classmethod
-    def from_file(cls, path: str | Path, datasets: tuple[int, ...] = ()) -> Source:
-        """Source of a file on disk, with its SHA-256."""
-        return cls(path=str(path), sha256=sha256_of(path), datasets=tuple(datasets))
+    def from_file(
+        cls,
+        path: str | Path,
+        datasets: tuple[int, ...] = (),
+        skipped: tuple[tuple[int, str], ...] = (),
+    ) -> Source:
+        """Source of a file on disk, with its SHA-256 and the datasets read / skipped."""
+        return cls(path=str(path), sha256=sha256_of(path), datasets=tuple(datasets),
+                   skipped=tuple(skipped))
 
     def with_settings(self, **settings: Any) -> Source:
         """A new Source derived from this one, carrying ``settings``."""
@@ -131,6 +143,7 @@ class Source:
             "path": self.path,
             "sha256": self.sha256,
             "datasets": list(self.datasets),
+            "skipped": [{"set": index, "reason": reason} for index, reason in self.skipped],
             "settings": dict(self.settings),
             "parents": [parent.to_dict() for parent in self.parents],
         }
