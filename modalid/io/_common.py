@@ -192,6 +192,37 @@ def check_finite(
             raise ChannelError(name, f"{int(row.sum())} NaN / inf values, first at {where}", path)
 
 
+def to_si(
+    block: NDArray[np.float64],
+    factors: NDArray[np.float64],
+    names: Iterable[str],
+    path: object,
+    *,
+    first_line: int | None = None,
+    first_sample: int = 0,
+) -> NDArray[np.float64]:
+    """``block`` (n_channels, n) of finite stored values times ``factors`` (n_channels,), SI.
+
+    Raises
+    ------
+    ChannelError
+        Naming the channel and the line (``first_line`` is the file line of column 0) or sample
+        of the first value that overflows to inf in SI units (``1e308`` in a ``[g]`` column).
+    """
+    with np.errstate(over="ignore"):
+        si = block * factors[:, np.newaxis]
+    bad = ~np.isfinite(si)
+    if bad.any():
+        for name, row, raw, factor in zip(names, bad, block, factors, strict=True):
+            if row.any():
+                index = int(np.argmax(row))
+                where = (f"line {first_line + index}" if first_line is not None
+                         else f"sample {first_sample + index}")
+                raise ChannelError(name, f"{raw[index]:g} at {where} overflows to inf in SI "
+                                   f"units (factor {factor:g})", path)
+    return si
+
+
 def sidecar_path(path: Path, suffix: str = ".json") -> Path:
     """The sidecar of ``path``: its full name with ``suffix`` appended (``run.csv.json``)."""
     return path.with_name(path.name + suffix)
@@ -229,6 +260,26 @@ def source_files(*objects: object) -> tuple[str, ...]:
         if isinstance(source, Source):
             paths.extend(path for path, _ in source.files())
     return tuple(paths)
+
+
+def require_line_end(path: Path, tail: bytes | None = None) -> None:
+    """InputFileError unless the text file ``path`` ends its last line with a line end.
+
+    A text table cut in the middle of a line (an interrupted copy, a full disk) still parses,
+    with a shortened last number: ``0.0127`` cut to ``0.01``. A complete file written by a
+    program ends every line, the last one too; so a file whose last non-blank byte is not a
+    line end is refused as truncated. ``tail`` is the end of the file when the caller has
+    read it already.
+    """
+    if tail is None:
+        with open(path, "rb") as handle:
+            handle.seek(max(path.stat().st_size - 4096, 0))
+            tail = handle.read()
+    stripped = tail.rstrip(b" \t")
+    if stripped and not stripped.endswith((b"\n", b"\r")):
+        last = stripped.rsplit(b"\n", 1)[-1][-40:].decode("utf-8", errors="replace")
+        raise InputFileError(path, f"the last line ('...{last}') has no line end: the file "
+                             "looks truncated (a complete file ends with a newline)")
 
 
 def require_file(path: str | Path) -> Path:

@@ -32,8 +32,9 @@ are that read-only memory map when the file is float64 in SI units (what
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
+from tokenize import TokenError
 from typing import Any, Literal
 
 import numpy as np
@@ -51,7 +52,9 @@ from modalid.io._common import (
     sidecar_of,
     sidecar_path,
     source_files,
+    to_si,
 )
+from modalid.io._schema import check_npy_sidecar
 from modalid.io.atomic import atomic_write, atomic_write_text
 from modalid.records import Channel, Record, RecordLike, Source
 from modalid.units import Quantity, parse_unit
@@ -60,38 +63,77 @@ __all__ = ["NpyStream", "read_npy_record", "write_npy_record"]
 
 Layout = Literal["channels_first", "samples_first"]
 _BLOCK = 1 << 16
-_CHANNEL_KEYS = {"name", "quantity", "unit", "sensitivity", "node", "direction"}
-_KEYS = {"fs", "layout", "pod_length", "channels", "metadata"}
 
 
 def _channel(
     index: int, spec: Mapping[str, Any], sensitivities: Mapping[str, str], path: Path
 ) -> tuple[Channel, float]:
-    if not isinstance(spec, Mapping) or "name" not in spec:
-        raise InputFileError(path, f"channel {index} needs a 'name'")
-    name = str(spec["name"])
-    unknown = set(spec) - _CHANNEL_KEYS
-    if unknown:
-        raise InputFileError(path, f"channel '{name}': unknown keys {sorted(unknown)}")
-    if "unit" not in spec:
-        raise UnitError("", f"{path}: channel '{name}' has no 'unit'")
+    """Channel ``index`` of a sidecar already checked against its schema."""
+    name = spec["name"]
+    where = f"key 'channels[{index}]'"
     try:
-        quantity, factor = parse_unit(str(spec["unit"]))
+        quantity, factor = parse_unit(spec["unit"])
     except UnitError as err:
-        raise UnitError(err.unit, f"{path}: channel '{name}': {err}") from err
+        raise UnitError(err.unit, f"{path} ({where}): channel '{name}': {err}") from err
     sensitivity = sensitivities.get(name, spec.get("sensitivity"))
-    quantity, factor, applied = resolve_voltage(
-        name, quantity, factor, None if sensitivity is None else str(sensitivity), path
-    )
+    quantity, factor, applied = resolve_voltage(name, quantity, factor, sensitivity, path)
     declared = spec.get("quantity")
-    if declared is not None and str(declared).lower() != quantity.value:
-        raise UnitError(str(spec["unit"]), f"{path}: channel '{name}': unit '{spec['unit']}' "
-                        f"gives {quantity.value}, 'quantity' says {declared}")
-    node = spec.get("node")
-    channel = Channel(name, quantity, sensitivity=applied,
-                      node=None if node is None else int(node),
-                      direction=None if spec.get("direction") is None else str(spec["direction"]))
+    if declared is not None and declared.lower() != quantity.value:
+        raise UnitError(spec["unit"], f"{path} ({where}): channel '{name}': unit "
+                        f"'{spec['unit']}' gives {quantity.value}, 'quantity' says {declared}")
+    channel = Channel(name, quantity, sensitivity=applied, node=spec.get("node"),
+                      direction=spec.get("direction"))
     return channel, factor
+
+
+def _sidecar_value(
+    side: Mapping[str, Any], key: str, parse: Callable[[str], float], path: Path
+) -> float | None:
+    """A positive finite number (or text with a unit) of the sidecar, parsed by ``parse``."""
+    if key not in side:
+        return None
+    try:
+        value = parse(str(side[key]))
+    except UnitError as err:
+        raise UnitError(err.unit, f"{path} (key '{key}'): {err}") from err
+    except ValueError as err:
+        raise InputFileError(path, f"bad value: {err}", f"key '{key}'") from err
+    if not np.isfinite(value) or value <= 0:
+        raise InputFileError(path, f"must be > 0 and finite, got {side[key]!r}", f"key '{key}'")
+    return value
+
+
+def _npy_header(path: Path) -> tuple[tuple[int, ...], bool, np.dtype[Any]]:
+    """Shape, Fortran order and dtype of an ``.npy`` file whose header is checked for sense.
+
+    Raises InputFileError naming the file when the magic string or header is unreadable, the
+    shape has a negative entry, or the data after the header is not exactly what the header
+    announces (more bytes would be silently dropped by a memory map, fewer are truncation).
+    """
+    size = path.stat().st_size
+    if size == 0:
+        raise InputFileError(path, "empty file (not an .npy array)")
+    try:
+        with open(path, "rb") as handle:
+            version = np.lib.format.read_magic(handle)
+            reader = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                      else np.lib.format.read_array_header_2_0)
+            shape, fortran, dtype = reader(handle)
+            offset = handle.tell()
+    except (ValueError, EOFError, OverflowError, SyntaxError, TypeError, TokenError) as err:
+        raise InputFileError(path, f"not a readable .npy array: {type(err).__name__}: "
+                             f"{err}") from err
+    if any(n < 0 for n in shape):
+        raise InputFileError(path, f"header shape {shape} has a negative length")
+    if dtype.hasobject:
+        raise InputFileError(path, f"samples must be real numbers, not {dtype}")
+    expected = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+    if size - offset != expected:
+        raise InputFileError(
+            path, f"header shape {shape} of {dtype} needs {expected} data bytes, the file "
+            f"holds {size - offset} (truncated, or samples the header does not announce)",
+        )
+    return shape, fortran, dtype
 
 
 class NpyStream:
@@ -123,32 +165,29 @@ class NpyStream:
             raise InputFileError(self._path, f"no sidecar {sidecar_path(self._path).name}"
                                  " describing fs and channels")
         side = load_sidecar(side_path)
-        unknown = set(side) - _KEYS
-        if unknown:
-            raise InputFileError(side_path, f"unknown keys {sorted(unknown)} (known: "
-                                 f"{sorted(_KEYS)})")
-        specs = side.get("channels")
-        if not isinstance(specs, list) or not specs:
-            raise InputFileError(side_path, "'channels' must be a non-empty list")
+        check_npy_sidecar(side, side_path)
         sensitivities = dict(sensitivities or {})
+        specs = side["channels"]
         described = [_channel(i, spec, sensitivities, side_path) for i, spec in enumerate(specs)]
         names = [ch.name for ch, _ in described]
+        for name in names:
+            if names.count(name) > 1:
+                raise ChannelError(name, "named twice in 'channels'", side_path)
         for name in sensitivities:
             if name not in names:
                 raise ChannelError(name, "sensitivity given for a channel not in the record",
                                    self._path)
         self._channels = tuple(ch for ch, _ in described)
         self._factors = np.array([f for _, f in described], dtype=np.float64)
-        try:
-            self._fs = parse_frequency(str(side["fs"]))
-            length = side.get("pod_length")
-            self._pod_length = None if length is None else parse_value(
-                str(length), Quantity.DISPLACEMENT, default_unit="m")
-        except KeyError as err:
-            raise InputFileError(side_path, "no 'fs'") from err
-        except (ValueError, UnitError) as err:
-            raise InputFileError(side_path, f"bad value: {err}") from err
+        fs = _sidecar_value(side, "fs", parse_frequency, side_path)
+        assert fs is not None  # required by the schema
+        self._fs = fs
+        self._pod_length = _sidecar_value(
+            side, "pod_length",
+            lambda text: parse_value(text, Quantity.DISPLACEMENT, default_unit="m"), side_path,
+        )
         self._metadata = dict(side.get("metadata", {}))
+        _npy_header(self._path)
         try:
             array = np.load(self._path, mmap_mode="r", allow_pickle=False)
         except (OSError, ValueError) as err:
@@ -236,7 +275,9 @@ class NpyStream:
         for start in range(0, self.n_samples, n):
             raw = np.asarray(self._view[:, start : start + n], dtype=np.float64)
             check_finite(raw, self.channel_names, self._path, first_sample=start)
-            yield raw * self._factors[:, np.newaxis] if not self.is_si_float64 else raw
+            yield raw if self.is_si_float64 else to_si(
+                raw, self._factors, self.channel_names, self._path, first_sample=start
+            )
 
     def to_record(self, *, validate: bool = True) -> Record:
         """A Record: the memory map itself when float64 SI, else a converted copy in memory.
@@ -268,6 +309,7 @@ def read_npy_record(
     *,
     sensitivities: Mapping[str, str] | None = None,
     validate: bool = True,
+    strict: bool = False,
 ) -> Record:
     """Record from a ``.npy`` file and its sidecar, memory-mapped when float64 SI.
 
@@ -280,6 +322,9 @@ def read_npy_record(
     validate : bool
         Check every sample for NaN / inf (one pass over the file in blocks of 65536 samples;
         the memory map stays a memory map).
+    strict : bool
+        Accepted so that every reader takes it (see :func:`modalid.io.read_record`): a
+        .npy record has no sets, so nothing is ever skipped and there is nothing to refuse.
 
     Returns
     -------

@@ -101,7 +101,7 @@ def test_npy_bad_sidecars(tmp_path, rng):
         "fs": 100, "layout": "channels_first",
         "channels": [{"name": "a", "unit": "furlong"}, {"name": "b", "unit": "N"},
                      {"name": "c", "unit": "N"}]}))
-    with pytest.raises(UnitError, match=r"x.npy.json: channel 'a'"):
+    with pytest.raises(UnitError, match=r"x.npy.json \(key 'channels\[0\]'\): channel 'a'"):
         read_npy_record(tmp_path / "x.npy")
     (tmp_path / "x.npy.json").write_text("{not json")
     with pytest.raises(InputFileError, match=r"x.npy.json: cannot read sidecar"):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import io
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Literal
 
@@ -18,11 +18,12 @@ from modalid.io._common import (
     format_tokens,
     parse_frequency,
     require_file,
+    require_line_end,
     source_files,
     split_number_unit,
 )
 from modalid.io.atomic import atomic_write
-from modalid.io.csv.layout import _Header, _read_header, _split_column
+from modalid.io.csv.layout import _Header, _read_header, _split_column, channel_place
 from modalid.io.csv.parse import _check_missing, _read_block, _trim_blank_tail
 from modalid.io.csv.records import _check_writable_name
 from modalid.records import Channel, Source
@@ -30,6 +31,7 @@ from modalid.units import Quantity, parse_unit
 
 _PAIR = re.compile(r"^(.+)/(.+?) (re|im|mag|phase)$")
 _PHASE_UNITS = {"deg": np.pi / 180.0, "rad": 1.0}
+_ESTIMATORS = ("H1", "H2", "Hv", "model", "file")
 
 
 def _frf_unit(text: str | None, column: str, path: Path) -> tuple[Quantity, Quantity, float]:
@@ -69,13 +71,16 @@ def _frf_channels(
     return outputs, inputs
 
 
-def read_csv_frf(path: str | Path) -> FRF:
+def read_csv_frf(path: str | Path, *, strict: bool = False) -> FRF:
     """FRF from a CSV file in the FRF layout of this module.
 
     Parameters
     ----------
     path : str or Path
         The CSV file.
+    strict : bool
+        Accepted so that every reader takes it (see :func:`modalid.io.read_record`): a
+        CSV FRF has no sets, so nothing is ever skipped and there is nothing to refuse.
 
     Returns
     -------
@@ -86,8 +91,9 @@ def read_csv_frf(path: str | Path) -> FRF:
     Raises
     ------
     InputFileError, ChannelError, UnitError
-        Missing / unknown / unused columns, missing or NaN values, a frequency axis that does
-        not increase, unknown or inconsistent units.
+        Missing / unknown / unused columns, missing or NaN values, fewer than two lines, a
+        frequency axis that does not increase, coherence outside [0, 1], a value that
+        overflows in SI units, bad header values, unknown or inconsistent units.
     """
     path = require_file(path)
     header = _read_header(path)
@@ -100,7 +106,11 @@ def read_csv_frf(path: str | Path) -> FRF:
     freq_name = next((n for n in names if n.lower() in ("freq", "frequency", "f")), None)
     if freq_name is None:
         raise InputFileError(path, "no 'freq [Hz]' column", f"line {header.column_line}")
-    freq_factor = parse_frequency(f"1 {units[freq_name] or 'Hz'}")
+    try:
+        freq_factor = parse_frequency(f"1 {units[freq_name] or 'Hz'}")
+    except UnitError as err:
+        raise UnitError(err.unit, f"{path} (line {header.column_line}): column "
+                        f"'{freq_name}': {err}") from err
     output_names, input_names = _frf_channels(header, names, path)
     used = {freq_name}
     plan: dict[tuple[int, int], tuple[str, str, str, float]] = {}
@@ -141,48 +151,56 @@ def read_csv_frf(path: str | Path) -> FRF:
         raise InputFileError(path, f"columns {unused} are not part of the FRF layout",
                              f"line {header.column_line}")
 
+    require_line_end(path)
     values = _trim_blank_tail(_read_block(path, names, header.first_line - 1))
     _check_missing(values, names, path, header.first_line, at_end=True)
+    if values.shape[0] < 2:
+        raise InputFileError(path, f"an FRF needs at least two frequency lines, has "
+                             f"{values.shape[0]}")
     check_finite(values.T, names, path, first_line=header.first_line)
     column = {name: values[:, k] for k, name in enumerate(names)}
     freq = column[freq_name] * freq_factor
+    if freq[0] < 0:
+        raise InputFileError(path, f"frequency {freq[0]:g} Hz is negative",
+                             f"line {header.first_line}")
     steps = np.diff(freq)
     if np.any(steps <= 0):
         row = int(np.argmax(steps <= 0)) + 1
         raise InputFileError(path, f"frequency does not increase: {freq[row]:g} Hz follows "
                              f"{freq[row - 1]:g} Hz", f"line {header.first_line + row}")
     frf_values = np.empty((len(output_names), len(input_names), freq.size), np.complex128)
-    for (o, i), (form, first, second, factor) in plan.items():
-        if form == "reim":
-            frf_values[o, i] = (column[first] + 1j * column[second]) * factor
-        else:
-            phase = column[second] * _PHASE_UNITS[(units[second] or "").strip().lower()]
-            frf_values[o, i] = column[first] * np.exp(1j * phase) * factor
+    with np.errstate(over="ignore", invalid="ignore"):
+        for (o, i), (form, first, second, factor) in plan.items():
+            if form == "reim":
+                frf_values[o, i] = (column[first] + 1j * column[second]) * factor
+            else:
+                phase = column[second] * _PHASE_UNITS[(units[second] or "").strip().lower()]
+                frf_values[o, i] = column[first] * np.exp(1j * phase) * factor
+            bad = ~np.isfinite(frf_values[o, i])
+            if bad.any():
+                row = int(np.argmax(bad))
+                raise ChannelError(f"{output_names[o]}/{input_names[i]}",
+                                   f"value at line {header.first_line + row} overflows to "
+                                   f"inf in SI units (factor {factor:g})", path)
+    for name in present:
+        outside = (column[name] < 0.0) | (column[name] > 1.0)
+        if outside.any():
+            row = int(np.argmax(outside))
+            raise ChannelError(name, f"{int(outside.sum())} values outside [0, 1], first "
+                               f"{column[name][row]:g} at line {header.first_line + row}", path)
     orders = {q.derivative_order for q in out_quantities.values()}
     if len(orders) != 1:
         raise UnitError("", f"{path}: outputs of different derivative order in one FRF")
     quantity = FRFQuantity.from_order(int(orders.pop() or 0))
-    entries = header.entries
-    estimator = entries.get("estimator", "file")
-    if estimator not in ("H1", "H2", "Hv", "model", "file"):
-        raise InputFileError(path, f"unknown estimator '{estimator}'")
-    if "quantity" in entries and FRFQuantity(entries["quantity"].strip().lower()) != quantity:
-        raise UnitError(entries["quantity"], f"{path}: header quantity "
-                        f"'{entries['quantity']}' does not fit the units ({quantity.value})")
+    estimator, n_averages, decay = _frf_header(header, quantity, path)
     outputs = tuple(
-        _spec_channel(name, out_quantities[name], header.specs["output"].get(name, {}), path)
+        _spec_channel(name, out_quantities[name], header, "output", path)
         for name in output_names
     )
     inputs = tuple(
-        _spec_channel(name, in_quantities[name], header.specs["input"].get(name, {}), path)
+        _spec_channel(name, in_quantities[name], header, "input", path)
         for name in input_names
     )
-    try:
-        n_averages = int(entries["n_averages"]) if "n_averages" in entries else None
-        decay = (split_number_unit(entries["window_decay_rate"])[0]
-                 if "window_decay_rate" in entries else 0.0)
-    except ValueError as err:
-        raise InputFileError(path, f"bad header value: {err}") from err
     return FRF(
         freq=freq,
         values=frf_values,
@@ -197,16 +215,61 @@ def read_csv_frf(path: str | Path) -> FRF:
     )
 
 
-def _spec_channel(name: str, quantity: Quantity, spec: Mapping[str, str], path: Path) -> Channel:
+def _frf_header(
+    header: _Header, quantity: FRFQuantity, path: Path
+) -> tuple[str, int | None, float]:
+    """Estimator, number of averages and window decay rate [1/s] of the header block.
+
+    Each is checked against its allowed values / range, naming the line.
+    """
+    entries = header.entries
+    if "quantity" in entries:
+        declared = entries["quantity"].strip().lower()
+        if declared not in tuple(q.value for q in FRFQuantity):
+            raise InputFileError(path, f"unknown quantity '{entries['quantity']}' (known: "
+                                 f"{', '.join(q.value for q in FRFQuantity)})",
+                                 header.where("quantity"))
+        if FRFQuantity(declared) != quantity:
+            raise UnitError(entries["quantity"], f"{path} ({header.where('quantity')}): "
+                            f"header quantity '{entries['quantity']}' does not fit the units "
+                            f"({quantity.value})")
+    estimator = entries.get("estimator", "file")
+    if estimator not in _ESTIMATORS:
+        raise InputFileError(path, f"unknown estimator '{estimator}' (known: "
+                             f"{', '.join(_ESTIMATORS)})", header.where("estimator"))
+    n_averages = None
+    if "n_averages" in entries:
+        text = entries["n_averages"]
+        if not re.fullmatch(r"\s*\+?\d+\s*", text) or int(text) < 1:
+            raise InputFileError(path, f"n_averages must be an integer >= 1, got '{text}'",
+                                 header.where("n_averages"))
+        n_averages = int(text)
+    decay = 0.0
+    if "window_decay_rate" in entries:
+        text = entries["window_decay_rate"]
+        try:
+            decay, unit = split_number_unit(text)
+        except ValueError as err:
+            raise InputFileError(path, f"bad window_decay_rate: {err}",
+                                 header.where("window_decay_rate")) from err
+        if unit.replace(" ", "") not in ("", "1/s", "s^-1") or not np.isfinite(decay) \
+                or decay < 0:
+            raise InputFileError(path, f"window_decay_rate must be a number >= 0 in 1/s, got "
+                                 f"'{text}'", header.where("window_decay_rate"))
+    return estimator, n_averages, decay
+
+
+def _spec_channel(
+    name: str, quantity: Quantity, header: _Header, kind: str, path: Path
+) -> Channel:
+    spec = header.specs[kind].get(name, {})
+    where = header.where(f"{kind} {name}")
     declared = spec.get("quantity")
     if declared and declared.strip().lower() != quantity.value:
-        raise UnitError(declared, f"{path}: '{name}' is declared {declared} but its units "
-                        f"measure {quantity.value}")
-    try:
-        node = int(spec["node"]) if spec.get("node") else None
-    except ValueError as err:
-        raise InputFileError(path, f"'{name}': node '{spec['node']}' is not an integer") from err
-    return Channel(name, quantity, node=node, direction=spec.get("direction") or None)
+        raise UnitError(declared, f"{path} ({where}): '{name}' is declared {declared} but its "
+                        f"units measure {quantity.value}")
+    node, direction = channel_place(name, spec, path, where)
+    return Channel(name, quantity, node=node, direction=direction)
 
 
 def write_csv_frf(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import csv as _csv
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,6 +20,7 @@ from modalid.io._common import (
     resolve_voltage,
     sidecar_of,
 )
+from modalid.io._schema import check_csv_sidecar, direction
 from modalid.records import Channel
 from modalid.units import Quantity, parse_unit
 
@@ -29,7 +30,6 @@ _COLUMN = re.compile(r"^\s*(.*?)\s*(?:\[([^\]]*)\])?\s*$")
 _TIME_NAMES = ("time", "t")
 _TIME_UNITS = {None: 1.0, "": 1.0, "s": 1.0, "ms": 1e-3}
 _CHANNEL_KEYS = {"quantity", "unit", "sensitivity", "node", "direction"}
-_SIDECAR_KEYS = {"fs", "pod_length", "channels", "metadata"}
 _RESERVED = {"fs", "pod_length", "quantity", "estimator", "n_averages", "window_decay_rate"}
 
 
@@ -43,6 +43,14 @@ class _Header:
     )
     column_line: int = 0  # 1-based line of the column row
     columns: list[str] = field(default_factory=list)
+    lines: dict[str, str | int] = field(default_factory=dict)  # where each entry was given
+
+    def where(self, key: str) -> str | None:
+        """``"line 3"`` for a header entry, ``"key 'fs' of run.csv.json"`` for a sidecar one."""
+        found = self.lines.get(key)
+        if found is None:
+            return None
+        return f"line {found}" if isinstance(found, int) else found
 
     @property
     def first_line(self) -> int:
@@ -50,13 +58,28 @@ class _Header:
         return self.column_line + 1
 
 
+def decode_line(raw: bytes, path: Path, number: int) -> str:
+    """Line ``number`` of ``path`` as text; InputFileError naming line and column if not UTF-8."""
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise InputFileError(
+            path, f"byte 0x{raw[err.start]:02x} at column {err.start + 1} is not UTF-8 text "
+            "(save the file as UTF-8)", f"line {number}",
+        ) from err
+
+
 def _read_header(path: Path) -> _Header:
     header = _Header(path)
-    with open(path, encoding="utf-8-sig", newline="") as handle:
-        for number, line in enumerate(handle, start=1):
+    blank = True
+    with open(path, "rb") as handle:
+        for number, raw in enumerate(handle, start=1):
+            line = decode_line(raw.removeprefix(b"\xef\xbb\xbf") if number == 1 else raw,
+                               path, number)
             text = line.strip()
             if not text:
                 continue
+            blank = False
             if not text.startswith("#"):
                 header.column_line = number
                 header.columns = next(_csv.reader([line.rstrip("\r\n")]))
@@ -68,6 +91,7 @@ def _read_header(path: Path) -> _Header:
                 if name in header.specs[kind]:
                     raise ChannelError(name, f"{kind} declared twice (line {number})", path)
                 header.specs[kind][name] = parse_tokens(spec)
+                header.lines[f"{kind} {name}"] = number
                 continue
             entry = _ENTRY.match(body)
             if entry:
@@ -77,6 +101,9 @@ def _read_header(path: Path) -> _Header:
                 if key in target:
                     raise InputFileError(path, f"header key '{key}' given twice", f"line {number}")
                 target[key] = value
+                header.lines[key] = number
+    if blank:
+        raise InputFileError(path, "empty file (no header block, no column row)")
     raise InputFileError(path, "no column row after the header block")
 
 
@@ -85,10 +112,7 @@ def _merge_sidecar(header: _Header) -> None:
     if side_path is None:
         return
     side = load_sidecar(side_path)
-    unknown = set(side) - _SIDECAR_KEYS
-    if unknown:
-        raise InputFileError(side_path, f"unknown keys {sorted(unknown)} "
-                             f"(known: {sorted(_SIDECAR_KEYS)})")
+    check_csv_sidecar(side, side_path)
 
     def conflict(what: str) -> InputFileError:
         return InputFileError(side_path, f"{what} is given both here and in {header.path.name}")
@@ -98,13 +122,15 @@ def _merge_sidecar(header: _Header) -> None:
             if key in header.entries:
                 raise conflict(key)
             header.entries[key] = str(side[key])
-    for key, value in dict(side.get("metadata", {})).items():
+            header.lines[key] = f"key '{key}' of {side_path}"
+    for key, value in side.get("metadata", {}).items():
         if key in header.metadata:
             raise conflict(f"metadata '{key}'")
         header.metadata[key] = str(value)
-    for name, spec in dict(side.get("channels", {})).items():
+    for name, spec in side.get("channels", {}).items():
         target = header.specs["channel"].setdefault(name, {})
-        for key, value in dict(spec).items():
+        header.lines.setdefault(f"channel {name}", f"key 'channels.{name}' of {side_path}")
+        for key, value in spec.items():
             if key.lower() in target:
                 raise conflict(f"{key} of channel '{name}'")
             target[key.lower()] = str(value)
@@ -131,6 +157,10 @@ class _Layout:
     pod_length: float | None
     metadata: Mapping[str, str]
 
+    def channel_names(self) -> tuple[str, ...]:
+        """Names of the channel columns, in column order."""
+        return tuple(channel.name for channel in self.channels)
+
 
 def _parse_channel(
     name: str,
@@ -138,11 +168,12 @@ def _parse_channel(
     spec: Mapping[str, str],
     sensitivity: str | None,
     path: Path,
+    where: str | None = None,
 ) -> tuple[Channel, float]:
     unknown = set(spec) - _CHANNEL_KEYS
     if unknown:
         raise InputFileError(path, f"channel '{name}': unknown keys {sorted(unknown)} "
-                             f"(known: {sorted(_CHANNEL_KEYS)})")
+                             f"(known: {sorted(_CHANNEL_KEYS)})", where)
     spec_unit = spec.get("unit") or None
     unit = column_unit or spec_unit
     if not unit:
@@ -172,14 +203,28 @@ def _parse_channel(
                                    f"to convert it to {wanted.value}", path)
             raise UnitError(unit, f"{path}: channel '{name}': unit '{unit}' measures "
                             f"{quantity.value}, the header says {wanted.value}")
-    try:
-        node = int(spec["node"]) if spec.get("node") else None
-    except ValueError as err:
-        raise InputFileError(path, f"channel '{name}': node '{spec['node']}' is not an "
-                             "integer") from err
-    channel = Channel(name, quantity, sensitivity=applied, node=node,
-                      direction=spec.get("direction") or None)
+    node, label = channel_place(name, spec, path, where)
+    channel = Channel(name, quantity, sensitivity=applied, node=node, direction=label)
     return channel, factor
+
+
+def channel_place(
+    name: str, spec: Mapping[str, str], path: Path, where: str | None
+) -> tuple[int | None, str | None]:
+    """Node (an integer >= 0) and direction (``+X`` ... ``-RZ``) of ``node=`` / ``direction=``."""
+    text = spec.get("node") or ""
+    try:
+        node = int(text) if text else None
+    except ValueError as err:
+        raise InputFileError(path, f"channel '{name}': node '{text}' is not an integer",
+                             where) from err
+    if node is not None and node < 0:
+        raise InputFileError(path, f"channel '{name}': node must be >= 0, got {node}", where)
+    label = spec.get("direction") or None
+    problem = None if label is None else direction(label)
+    if problem:
+        raise InputFileError(path, f"channel '{name}': {problem}", where)
+    return node, label
 
 
 def _layout(path: Path, sensitivities: Mapping[str, str] | None) -> _Layout:
@@ -220,26 +265,18 @@ def _layout(path: Path, sensitivities: Mapping[str, str] | None) -> _Layout:
     for name, index in seen.items():
         channel, factor = _parse_channel(
             name, _split_column(header.columns[index])[1], specs.get(name, {}),
-            sensitivities.get(name), path,
+            sensitivities.get(name), path, header.where(f"channel {name}"),
         )
         channels.append(channel)
         factors.append(factor)
     key = None if time_unit is None else time_unit.strip().lower()
     if key not in _TIME_UNITS:
         raise UnitError(str(time_unit), f"{path}: unknown time unit '{time_unit}' (use s or ms)")
-    entries = header.entries
-    try:
-        fs = parse_frequency(entries["fs"]) if "fs" in entries else None
-        pod_length = (
-            parse_value(entries["pod_length"], Quantity.DISPLACEMENT, default_unit="m")
-            if "pod_length" in entries else None
-        )
-    except ValueError as err:
-        raise InputFileError(path, f"bad header value: {err}") from err
-    except UnitError as err:
-        raise UnitError(err.unit, f"{path}: {err}") from err
-    if fs is not None and (not np.isfinite(fs) or fs <= 0):
-        raise InputFileError(path, f"fs must be positive, got {entries['fs']}")
+    fs = header_number(header, "fs", parse_frequency)
+    pod_length = header_number(
+        header, "pod_length",
+        lambda text: parse_value(text, Quantity.DISPLACEMENT, default_unit="m"),
+    )
     return _Layout(
         path=path,
         first_line=header.first_line,
@@ -256,3 +293,25 @@ def _layout(path: Path, sensitivities: Mapping[str, str] | None) -> _Layout:
     )
 
 
+
+
+def header_number(
+    header: _Header, key: str, parse: Callable[[str], float]
+) -> float | None:
+    """Value of header entry ``key`` parsed by ``parse``, finite and > 0; None when absent.
+
+    Raises InputFileError / UnitError naming the file and the line (or sidecar key).
+    """
+    if key not in header.entries:
+        return None
+    text = header.entries[key]
+    where = header.where(key)
+    try:
+        value = parse(text)
+    except UnitError as err:
+        raise UnitError(err.unit, f"{header.path} ({where}): {key}: {err}") from err
+    except ValueError as err:
+        raise InputFileError(header.path, f"bad {key}: {err}", where) from err
+    if not np.isfinite(value) or value <= 0:
+        raise InputFileError(header.path, f"{key} must be > 0 and finite, got '{text}'", where)
+    return value

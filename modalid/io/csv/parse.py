@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from modalid.errors import ChannelError, InputFileError
-from modalid.io.csv.layout import _Layout
+from modalid.io.csv.layout import _Layout, decode_line
 
 _NAN_TEXT = {"nan", "-nan", "+nan", "na", "n/a", "null"}
 TIME_TOLERANCE = 0.05  # allowed deviation of a time stamp from the grid [sampling intervals]
@@ -31,6 +31,18 @@ def _ragged(err: Exception, path: Path) -> InputFileError:
     location = f"line {match.group(1)}" if match else None
     return InputFileError(path, f"a row has more fields than the column row "
                           f"(unequal row lengths): {err}", location)
+
+
+def _locate_bytes(path: Path, skip: int, err: UnicodeDecodeError) -> InputFileError:
+    """The error for the first line after ``skip`` lines that is not UTF-8."""
+    with open(path, "rb") as handle:
+        for number, raw in enumerate(handle, start=1):
+            if number > skip:
+                try:
+                    decode_line(raw, path, number)
+                except InputFileError as located:
+                    return located
+    return InputFileError(path, f"not UTF-8 text: {err}")
 
 
 def _locate_text(
@@ -70,6 +82,8 @@ def _read_block(
         frame = pd.read_csv(path, nrows=n_rows, **_read_kwargs(len(column_names), skip))
     except pd.errors.EmptyDataError as err:
         raise InputFileError(path, "no data rows") from err
+    except UnicodeDecodeError as err:
+        raise _locate_bytes(path, skip, err) from err
     except pd.errors.ParserError as err:
         raise _ragged(err, path) from err
     except ValueError as err:

@@ -15,7 +15,9 @@ from modalid.io._common import (
     format_sensitivity,
     format_tokens,
     require_file,
+    require_line_end,
     source_files,
+    to_si,
 )
 from modalid.io.atomic import atomic_write
 from modalid.io.csv.layout import _ENTRY, _RESERVED, _TIME_NAMES, _layout
@@ -30,6 +32,7 @@ def read_csv_record(
     *,
     channels: Sequence[str] | None = None,
     sensitivities: Mapping[str, str] | None = None,
+    strict: bool = False,
 ) -> Record:
     """Record from a CSV file in the layout of this module (see ``docs/csv_layout.md``).
 
@@ -41,6 +44,9 @@ def read_csv_record(
         Channels to keep, in this order (default: all, in column order).
     sensitivities : mapping of str to str, optional
         Sensitivity per channel (``"100 mV/g"``), overriding the header.
+    strict : bool
+        Accepted so that every reader takes it (see :func:`modalid.io.read_record`): a
+        CSV record has no sets, so nothing is ever skipped and there is nothing to refuse.
 
     Returns
     -------
@@ -55,6 +61,7 @@ def read_csv_record(
     """
     path = require_file(path)
     layout = _layout(path, sensitivities)
+    require_line_end(path)
     values = _trim_blank_tail(_read_block(path, layout.column_names, layout.first_line - 1))
     _check_missing(values, layout.column_names, path, layout.first_line, at_end=True)
     if values.shape[0] < 2:
@@ -66,7 +73,8 @@ def read_csv_record(
     fs = _rate(layout, time, values.shape[0])
     if time is not None:
         _check_time(time, fs, float(time[0]), 0, None, path, layout.first_line)
-    samples = values[:, list(layout.channel_columns)].T * layout.factors[:, np.newaxis]
+    samples = to_si(values[:, list(layout.channel_columns)].T, layout.factors,
+                    layout.channel_names(), path, first_line=layout.first_line)
     record = Record(
         samples=samples,
         fs=fs,

@@ -11,14 +11,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from modalid.errors import InputFileError
-from modalid.io._common import (
-    check_finite,
-    require_file,
-)
+from modalid.io._common import check_finite, require_file, require_line_end, to_si
 from modalid.io.csv.layout import _layout
 from modalid.io.csv.parse import (
     _check_missing,
     _check_time,
+    _locate_bytes,
     _locate_text,
     _ragged,
     _rate,
@@ -32,7 +30,10 @@ _CHUNK_ROWS = 1 << 16
 
 
 def _scan(path: Path, chunk: int = 1 << 20) -> tuple[int, str, str]:
-    """(number of lines up to the last non-blank one, sha256, that last line)."""
+    """(number of lines up to the last non-blank one, sha256, that last line).
+
+    Raises InputFileError when the last line has no line end (a truncated file).
+    """
     digest = hashlib.sha256()
     newlines = 0
     tail = b""
@@ -41,6 +42,7 @@ def _scan(path: Path, chunk: int = 1 << 20) -> tuple[int, str, str]:
             digest.update(block)
             newlines += block.count(b"\n")
             tail = (tail + block)[-chunk:]
+    require_line_end(path, tail)
     stripped = tail.rstrip(b"\r\n\t ")
     removed = tail[len(stripped):].count(b"\n")
     last = stripped.rsplit(b"\n", 1)[-1].decode("utf-8", errors="replace")
@@ -154,6 +156,8 @@ class CsvStream:
                     frame = next(reader)
                 except StopIteration:
                     break
+                except UnicodeDecodeError as err:
+                    raise _locate_bytes(path, layout.first_line - 1 + row, err) from err
                 except pd.errors.ParserError as err:
                     raise _ragged(err, path) from err
                 except ValueError as err:
@@ -188,7 +192,8 @@ class CsvStream:
                 time = values[:, layout.time_column] * layout.time_factor
                 _check_time(time, self._fs, self._start, row, previous, self._path, first_line)
                 previous = float(time[-1])
-            pending.append(values[:, columns].T * layout.factors[:, np.newaxis])
+            pending.append(to_si(values[:, columns].T, layout.factors,
+                                 layout.channel_names(), self._path, first_line=first_line))
             n_pending += values.shape[0]
             while n_pending >= n:
                 joined = np.concatenate(pending, axis=1) if len(pending) > 1 else pending[0]
