@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,8 +21,41 @@ from modalid.io.uff.codes import (
     _SPEC_QUANTITY,
     _TIME,
 )
-from modalid.io.uff.load import _UnitFactors
+from modalid.io.uff.load import READ_TYPES, _UnitFactors
 from modalid.units import Quantity, parse_unit
+
+
+def _unread(sets: Sequence[Mapping[str, Any]]) -> list[tuple[int, str]]:
+    """(index, reason) of every set of a dataset type this package does not read."""
+    return [
+        (index, f"dataset {content['type']}: not read (modalid reads datasets "
+                f"{', '.join(str(t) for t in READ_TYPES)})")
+        for index, content in enumerate(sets) if content["type"] not in READ_TYPES
+    ]
+
+
+def _refuse_skipped(skipped: Sequence[tuple[int, str]], path: Path) -> None:
+    """The error of ``strict=True``: InputFileError naming the first skipped set."""
+    if skipped:
+        index, reason = skipped[0]
+        more = f" (and {len(skipped) - 1} more)" if len(skipped) > 1 else ""
+        raise InputFileError(path, f"{reason}; skipped sets are refused with strict=True{more}",
+                             f"set {index}")
+
+
+def _positive_token(
+    tokens: Mapping[str, str], key: str, parse: Callable[[str], float], path: Path, where: str
+) -> float | None:
+    """Token ``key`` parsed by ``parse``: finite and > 0; None when absent."""
+    if key not in tokens:
+        return None
+    try:
+        value = parse(tokens[key])
+    except (ValueError, UnitError) as err:
+        raise InputFileError(path, f"bad {key} token: {err}", where) from err
+    if not np.isfinite(value) or value <= 0:
+        raise InputFileError(path, f"{key} token '{tokens[key]}' must be > 0 and finite", where)
+    return value
 
 
 def _label(value: object) -> str | None:
@@ -38,15 +71,19 @@ def _tokens(content: Mapping[str, Any]) -> dict[str, str]:
 
 
 def _unit_factors(sets: Sequence[Mapping[str, Any]], path: Path) -> _UnitFactors:
-    found = {
-        (float(s["length"]), float(s["force"])) for s in sets if s["type"] == 164
-    }
+    try:
+        found = {
+            (float(s["length"]), float(s["force"])) for s in sets if s["type"] == 164
+        }
+    except (KeyError, TypeError, ValueError) as err:
+        raise InputFileError(path, f"dataset 164 without usable length / force factors: "
+                             f"{err!r}") from err
     if len(found) > 1:
         raise InputFileError(path, f"datasets 164 disagree on the unit factors: {sorted(found)}")
     if not found:
         return _UnitFactors()
     length, force = found.pop()
-    if length <= 0 or force <= 0:
+    if not (np.isfinite(length) and np.isfinite(force)) or length <= 0 or force <= 0:
         raise InputFileError(path, f"dataset 164 has unusable factors {length}, {force}")
     return _UnitFactors(length, force)
 
@@ -120,11 +157,12 @@ def _pod_length(
         for i, s in enumerate(all_sets) if s["type"] == 151
     ]
     for where, tokens in places:
-        if "pod_length" in tokens:
-            try:
-                found[where] = parse_value(tokens["pod_length"], Quantity.DISPLACEMENT)
-            except (ValueError, UnitError) as err:
-                raise InputFileError(path, f"bad pod_length token: {err}", where) from err
+        value = _positive_token(
+            tokens, "pod_length", lambda text: parse_value(text, Quantity.DISPLACEMENT), path,
+            where,
+        )
+        if value is not None:
+            found[where] = value
     return _agreeing(found, "pod_length", path)
 
 
@@ -140,17 +178,26 @@ def _is_time(content: Mapping[str, Any]) -> bool:
 
 
 def _describe(index: int, content: Mapping[str, Any]) -> str:
+    return f"set {index}: {_kind(content)}"
+
+
+def _kind(content: Mapping[str, Any]) -> str:
     func = _function(content)
-    return f"set {index}: {_FUNCTION_NAMES.get(func, 'function')} (function type {func})"
+    return f"{_FUNCTION_NAMES.get(func, 'function')} (function type {func})"
 
 
 def _even_axis(content: Mapping[str, Any], where: str, path: Path) -> tuple[float, float]:
-    """(start, increment) of an evenly spaced abscissa; uneven but uniform axes accepted."""
+    """(start, increment > 0) of an evenly spaced abscissa; uneven but uniform axes accepted."""
     if int(content.get("abscissa_spacing", 1)) == 1:
-        return float(content["abscissa_min"]), float(content["abscissa_inc"])
+        start, step = float(content["abscissa_min"]), float(content["abscissa_inc"])
+        if step <= 0:
+            raise InputFileError(path, f"abscissa increment {step:g} is not positive", where)
+        return start, step
     x = np.asarray(content["x"], dtype=np.float64)
     if x.size < 2:
         raise InputFileError(path, "needs at least two abscissa values", where)
+    if not np.all(np.isfinite(x)):
+        raise InputFileError(path, "abscissa holds NaN / inf", where)
     step = (x[-1] - x[0]) / (x.size - 1)
     residual = np.max(np.abs(x - (x[0] + step * np.arange(x.size))))
     if step <= 0 or residual > max(0.05 * step, 5e-6 * np.max(np.abs(x))):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -24,16 +23,18 @@ from modalid.io.uff.fields import (
     _direction,
     _dof_name,
     _function,
+    _kind,
     _label,
+    _positive_token,
+    _refuse_skipped,
     _tokens,
     _unit_factors,
     _unit_of,
+    _unread,
 )
 from modalid.io.uff.load import _load, _UnitFactors
 from modalid.records import Channel, Source
 from modalid.units import Quantity, parse_unit
-
-logger = logging.getLogger(__name__)
 
 
 def _frf_unit(
@@ -66,36 +67,48 @@ def _frf_unit(
 
 
 def _frequency_axis(content: Mapping[str, Any], where: str, path: Path) -> NDArray[np.float64]:
-    n_freq = len(content["data"])
+    """Frequency axis [Hz] of an FRF set: >= 0, strictly increasing, exact from the tokens."""
     if int(content.get("abscissa_spacing", 1)) != 1:
-        return np.asarray(content["x"], dtype=np.float64)
+        axis = np.asarray(content["x"], dtype=np.float64)
+        if not np.all(np.isfinite(axis)) or axis[0] < 0 or np.any(np.diff(axis) <= 0):
+            raise InputFileError(path, "uneven frequency axis is not finite, >= 0 and "
+                                 "strictly increasing", where)
+        return axis
     start, step = float(content["abscissa_min"]), float(content["abscissa_inc"])
+    if not np.isfinite(start) or start < 0 or not np.isfinite(step) or step <= 0:
+        raise InputFileError(path, f"frequency axis start {start:g} Hz, step {step:g} Hz: "
+                             "needs start >= 0 and step > 0", where)
     tokens = _tokens(content)
-    try:
-        if "df" in tokens:
-            exact = parse_frequency(tokens["df"])
-            if not rate_matches_interval(1.0 / exact, step):
-                raise InputFileError(path, f"df token {exact:g} Hz contradicts {step:g} Hz",
-                                     where)
-            step = exact
-        if "f0" in tokens:
-            exact = parse_frequency(tokens["f0"])
-            if abs(exact - start) > 1e-5 * max(abs(start), step):
-                raise InputFileError(path, f"f0 token {exact:g} Hz contradicts {start:g} Hz",
-                                     where)
-            start = exact
-    except (ValueError, UnitError) as err:
-        raise InputFileError(path, f"bad frequency token: {err}", where) from err
-    return start + step * np.arange(n_freq)
+    exact_step = _positive_token(tokens, "df", parse_frequency, path, where)
+    if exact_step is not None:
+        if not rate_matches_interval(1.0 / exact_step, step):
+            raise InputFileError(path, f"df token {exact_step:g} Hz contradicts {step:g} Hz",
+                                 where)
+        step = exact_step
+    if "f0" in tokens:
+        try:
+            exact_start = parse_frequency(tokens["f0"])
+        except (ValueError, UnitError) as err:
+            raise InputFileError(path, f"bad f0 token: {err}", where) from err
+        if not np.isfinite(exact_start) or abs(exact_start - start) > 1e-5 * max(abs(start),
+                                                                                 step):
+            raise InputFileError(path, f"f0 token {tokens['f0']} contradicts {start:g} Hz",
+                                 where)
+        start = exact_start
+    return start + step * np.arange(len(content["data"]))
 
 
-def read_uff_frf(path: str | Path) -> FRF:
+def read_uff_frf(path: str | Path, *, strict: bool = False) -> FRF:
     """FRFs (dataset 58, function type 4) and coherence (type 6) of a UFF file.
 
     Parameters
     ----------
     path : str or Path
         The ``.uff`` / ``.unv`` file.
+    strict : bool
+        Refuse a file holding sets that are not read (datasets other than 58 / 151 / 164,
+        dataset-58 functions other than FRF and coherence, coherence that does not fit the
+        FRFs) instead of listing them in ``FRF.source.skipped``.
 
     Returns
     -------
@@ -110,7 +123,8 @@ def read_uff_frf(path: str | Path) -> FRF:
     ------
     InputFileError
         Missing, truncated or garbled file, no FRF sets, sets on different frequency axes,
-        of different forms, a missing or repeated output / input pair.
+        of different forms, a missing or repeated output / input pair, fewer than two
+        frequency lines, coherence outside [0, 1]; with ``strict=True``, a skipped set.
     UnitError
         Unknown or contradictory units.
     """
@@ -127,9 +141,10 @@ def read_uff_frf(path: str | Path) -> FRF:
             path, f"holds no frequency response function (type 4); {_describe(*sets58[0])}",
             location=f"set {sets58[0][0]}",
         )
-    for index, content in sets58:
-        if _function(content) not in (_FRF, _COHERENCE):
-            logger.info("%s: skipped %s", path, _describe(index, content))
+    skipped = _unread(sets) + [
+        (index, f"dataset 58 {_kind(content)}: not an FRF or coherence")
+        for index, content in sets58 if _function(content) not in (_FRF, _COHERENCE)
+    ]
 
     pairs: dict[tuple[str, str], tuple[int, NDArray[np.complex128]]] = {}
     outputs: dict[str, Channel] = {}
@@ -181,7 +196,13 @@ def read_uff_frf(path: str | Path) -> FRF:
                 raise InputFileError(path, f"has no FRF for output '{out_name}' / input "
                                      f"'{in_name}'")
             values[o, i] = pairs[(out_name, in_name)][1]
-    coherence, coherence_sets = _read_coherence(sets58, outputs, inputs, freq, path)
+    if freq.size < 2:
+        raise InputFileError(path, f"an FRF needs at least two frequency lines, has {freq.size}",
+                             f"set {frf_sets[0][0]}")
+    coherence, coherence_sets, unused = _read_coherence(sets58, outputs, inputs, freq, path)
+    skipped = sorted(skipped + unused)
+    if strict:
+        _refuse_skipped(skipped, path)
     estimator, n_averages, decay = _frf_tokens(tokens_seen, path)
     return FRF(
         freq=freq,
@@ -194,21 +215,33 @@ def read_uff_frf(path: str | Path) -> FRF:
         n_averages=n_averages,
         window_decay_rate=decay,
         source=Source.from_file(
-            path, datasets=tuple(sorted([p[0] for p in pairs.values()] + coherence_sets))
+            path, datasets=tuple(sorted([p[0] for p in pairs.values()] + coherence_sets)),
+            skipped=tuple(skipped),
         ),
     )
 
 
 def _frf_tokens(tokens: Mapping[str, str], path: Path) -> tuple[Any, int | None, float]:
+    """Estimator, number of averages (>= 1) and window decay rate (>= 0) [1/s] tokens."""
     estimator = tokens.get("estimator", "file")
     if estimator not in ("H1", "H2", "Hv", "model", "file"):
-        raise InputFileError(path, f"unknown estimator token '{estimator}'")
-    try:
-        n_averages = int(tokens["n_averages"]) if "n_averages" in tokens else None
-        decay = split_number_unit(tokens["window_decay_rate"])[0] if (
-            "window_decay_rate" in tokens) else 0.0
-    except ValueError as err:
-        raise InputFileError(path, f"bad FRF token: {err}") from err
+        raise InputFileError(path, f"unknown estimator token '{estimator}' (known: H1, H2, "
+                             "Hv, model, file)")
+    n_averages = None
+    if "n_averages" in tokens:
+        text = tokens["n_averages"]
+        if not text.strip().isdigit() or int(text) < 1:
+            raise InputFileError(path, f"n_averages token '{text}' is not an integer >= 1")
+        n_averages = int(text)
+    decay = 0.0
+    if "window_decay_rate" in tokens:
+        text = tokens["window_decay_rate"]
+        try:
+            decay = split_number_unit(text)[0]
+        except ValueError as err:
+            raise InputFileError(path, f"bad window_decay_rate token: {err}") from err
+        if not np.isfinite(decay) or decay < 0:
+            raise InputFileError(path, f"window_decay_rate token '{text}' must be >= 0 1/s")
     return estimator, n_averages, decay
 
 
@@ -218,8 +251,10 @@ def _read_coherence(
     inputs: Mapping[str, Channel],
     freq: NDArray[np.float64],
     path: Path,
-) -> tuple[NDArray[np.float64] | None, list[int]]:
+) -> tuple[NDArray[np.float64] | None, list[int], list[tuple[int, str]]]:
+    """Coherence (n_outputs, n_freq) or None, the sets used, and (set, reason) of the unused."""
     rows: dict[str, tuple[int, NDArray[np.float64]]] = {}
+    unused: list[tuple[int, str]] = []
     for index, content in sets58:
         if _function(content) != _COHERENCE:
             continue
@@ -229,8 +264,8 @@ def _read_coherence(
                                                    content.get("rsp_dir"))
         multiple = tokens.get("coherence") == "multiple"
         if name not in outputs or (len(inputs) > 1 and not multiple):
-            logger.warning("%s: %s: coherence of '%s' does not fit the FRF outputs / inputs; "
-                           "not used", path, where, name)
+            unused.append((index, f"coherence of '{name}' does not fit the FRF outputs "
+                           f"({', '.join(outputs)}) / inputs ({', '.join(inputs)})"))
             continue
         if name in rows:
             raise InputFileError(path, f"repeats the coherence of '{name}'", where)
@@ -238,13 +273,18 @@ def _read_coherence(
         if data.shape != freq.shape or not np.all(np.isfinite(data)):
             raise InputFileError(path, f"coherence of '{name}' does not fit the FRF axis "
                                  "or holds NaN / inf", where)
+        outside = (data < 0.0) | (data > 1.0)
+        if outside.any():
+            line = int(np.argmax(outside))
+            raise InputFileError(path, f"coherence of '{name}' has {int(outside.sum())} values "
+                                 f"outside [0, 1], first {data[line]:g} at {freq[line]:g} Hz",
+                                 where)
         rows[name] = (index, data)
     if not rows:
-        return None, []
+        return None, [], unused
     if set(rows) != set(outputs):
         missing = ", ".join(n for n in outputs if n not in rows)
-        logger.warning("%s: no coherence for %s; coherence not used", path, missing)
-        return None, []
-    return np.vstack([rows[name][1] for name in outputs]), [i for i, _ in rows.values()]
-
-
+        unused += [(index, f"coherence of '{name}' not used: no coherence for {missing}")
+                   for name, (index, _) in rows.items()]
+        return None, [], unused
+    return np.vstack([rows[name][1] for name in outputs]), [i for i, _ in rows.values()], unused

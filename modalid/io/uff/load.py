@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import re
 import tempfile
 from dataclasses import dataclass
@@ -70,9 +71,10 @@ def _read_with_pyuff(file: Path, report: Path) -> tuple[dict[str, Any], ...]:
         )
     sets: list[dict[str, Any]] = []
     for index, set_type in enumerate(types):
-        if set_type == 0:
-            raise InputFileError(report, "unreadable dataset number line", f"set {index}")
-        if set_type not in (58, 151, 164):
+        if set_type <= 0:
+            raise InputFileError(report, f"unreadable dataset number line ({set_type} is not a "
+                                 "dataset number)", f"set {index}")
+        if set_type not in READ_TYPES:
             sets.append({"type": set_type})
             continue
         try:
@@ -82,6 +84,7 @@ def _read_with_pyuff(file: Path, report: Path) -> tuple[dict[str, Any], ...]:
                 report, f"cannot read dataset {set_type}: {_innermost(err)}", f"set {index}"
             ) from err
         if set_type == 58:
+            _check_fields(content, report, index)
             n_values = len(content["data"])
             if n_values != int(content["num_pts"]):
                 raise InputFileError(
@@ -92,6 +95,26 @@ def _read_with_pyuff(file: Path, report: Path) -> tuple[dict[str, Any], ...]:
                 )
         sets.append(content)
     return tuple(sets)
+
+
+# fields of a dataset 58 this package uses; pyuff leaves some out of a set it half reads
+_FIELDS_58 = ("data", "num_pts", "func_type", "abscissa_min", "abscissa_inc")
+READ_TYPES = (58, 151, 164)  # datasets read; any other is reported as skipped
+
+
+def _check_fields(content: dict[str, Any], report: Path, index: int) -> None:
+    """InputFileError naming the set when pyuff returned a dataset 58 without its values."""
+    missing = [key for key in _FIELDS_58 if key not in content]
+    if missing:
+        raise InputFileError(
+            report, f"dataset 58 without {', '.join(missing)} (record 7 data type code or "
+            "header garbled)", f"set {index}",
+        )
+    for key in ("abscissa_min", "abscissa_inc"):
+        value = content[key]
+        if not isinstance(value, int | float) or not math.isfinite(value):
+            raise InputFileError(report, f"{key} {value!r} is not a finite number",
+                                 f"set {index}")
 
 
 def _normalised_bytes(raw: bytes) -> bytes:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -10,13 +9,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from modalid.errors import ChannelError, InputFileError, UnitError
+from modalid.errors import ChannelError, InputFileError
 from modalid.io._common import (
     parse_frequency,
     rate_matches_interval,
     require_file,
     resolve_voltage,
     snap_rate,
+    to_si,
 )
 from modalid.io.uff.codes import _FRF
 from modalid.io.uff.fields import (
@@ -27,17 +27,19 @@ from modalid.io.uff.fields import (
     _even_axis,
     _function,
     _is_time,
+    _kind,
     _label,
     _names,
     _pod_length,
+    _positive_token,
+    _refuse_skipped,
     _tokens,
     _unit_factors,
     _unit_of,
+    _unread,
 )
 from modalid.io.uff.load import _load, _UnitFactors
 from modalid.records import Channel, Record, Source
-
-logger = logging.getLogger(__name__)
 
 
 def read_uff_record(
@@ -45,6 +47,7 @@ def read_uff_record(
     *,
     channels: Sequence[str] | None = None,
     sensitivities: Mapping[str, str] | None = None,
+    strict: bool = False,
 ) -> Record:
     """Time record from the dataset 58 time responses of a UFF file (ASCII or binary 58b).
 
@@ -57,18 +60,24 @@ def read_uff_record(
     sensitivities : mapping of str to str, optional
         Sensor sensitivity per channel name for channels stored in volts, as
         ``"<value> <V|mV>/<unit>"`` (``"100 mV/g"``, ``"2.25 mV/N"``); applied at ingest.
+    strict : bool
+        Refuse a file holding sets that are not read (datasets other than 58 / 151 / 164,
+        dataset-58 functions other than time responses) instead of listing them in
+        ``Record.source.skipped``.
 
     Returns
     -------
     Record
         Samples (n_channels, n_samples) in SI units, the sampling rate [Hz], the pod length
-        [m] where a ``pod_length`` token gives it, and the source (path, sha256, set indices).
+        [m] where a ``pod_length`` token gives it, and the source (path, sha256, set indices
+        read, and (set index, reason) of every set skipped).
 
     Raises
     ------
     InputFileError
         Missing, empty, truncated or garbled file; no dataset 58; no time response in it;
-        time sets of different sampling interval, start or length.
+        time sets of different sampling interval, start or length; with ``strict=True``, a
+        skipped set.
     ChannelError
         NaN / inf samples; a requested or sensitivity channel that does not exist.
     UnitError
@@ -83,16 +92,18 @@ def read_uff_record(
         found = ", ".join(str(s["type"]) for s in sets)
         raise InputFileError(path, f"holds no dataset 58 (datasets found: {found})")
     series = [(i, s) for i, s in sets58 if _is_time(s)]
-    skipped = [_describe(i, s) for i, s in sets58 if not _is_time(s)]
+    skipped = sorted(_unread(sets) + [
+        (i, f"dataset 58 {_kind(s)}: not a time response") for i, s in sets58 if not _is_time(s)
+    ])
     if not series:
         raise InputFileError(
             path,
-            f"holds no time response (function type 1); {skipped[0]}"
+            f"holds no time response (function type 1); {_describe(*sets58[0])}"
             + ("; read FRFs with read_uff_frf" if _function(sets58[0][1]) == _FRF else ""),
             location=f"set {sets58[0][0]}",
         )
-    for line in skipped:
-        logger.info("%s: skipped %s", path, line)
+    if strict:
+        _refuse_skipped(skipped, path)
 
     indices = [i for i, _ in series]
     names = _names(
@@ -104,7 +115,10 @@ def read_uff_record(
     wanted = list(names) if channels is None else list(channels)
     for name in wanted:
         if name not in names:
-            raise ChannelError(name, f"no such channel (channels: {', '.join(names)})", path)
+            also = "; skipped: " + "; ".join(f"set {i}: {why}" for i, why in skipped) \
+                if skipped else ""
+            raise ChannelError(name, f"no such channel (channels: {', '.join(names)}{also})",
+                               path)
     sensitivities = dict(sensitivities or {})
     for name in sensitivities:
         if name not in names:
@@ -119,8 +133,6 @@ def read_uff_record(
         described.append(channel)
         rows.append(row)
     metadata: dict[str, Any] = {}
-    if skipped:
-        metadata["skipped_sets"] = tuple(skipped)
     if content.normalised:
         metadata["normalised_copy"] = True
     return Record(
@@ -128,7 +140,7 @@ def read_uff_record(
         fs=fs,
         channels=tuple(described),
         pod_length=_pod_length(series, sets, path),
-        source=Source.from_file(path, datasets=tuple(indices)),
+        source=Source.from_file(path, datasets=tuple(indices), skipped=tuple(skipped)),
         metadata=metadata,
     )
 
@@ -154,15 +166,9 @@ def _record_rate(series: Sequence[tuple[int, Mapping[str, Any]]], path: Path) ->
             raise InputFileError(
                 path, f"starts at {other_start:g} s, set {first_index} at {start:g} s", where
             )
-        token = _tokens(content).get("fs")
+        token = _positive_token(_tokens(content), "fs", parse_frequency, path, where)
         if token is not None:
-            try:
-                tokens[where] = parse_frequency(token)
-            except (ValueError, UnitError) as err:
-                raise InputFileError(path, f"bad fs token: {err}", where) from err
-    if dt <= 0:
-        raise InputFileError(path, f"sampling interval {dt:g} s is not positive",
-                             f"set {first_index}")
+            tokens[where] = token
     fs = _agreeing(tokens, "fs", path)
     if fs is None:
         return snap_rate(dt)
@@ -183,9 +189,10 @@ def _time_channel(
     path: Path,
 ) -> tuple[Channel, NDArray[np.float64]]:
     where = f"{path} (set {index})"
-    data = np.asarray(content["data"], dtype=np.float64)
     if np.iscomplexobj(content["data"]):
-        raise InputFileError(path, "a time response must be real", f"set {index}")
+        raise InputFileError(path, "a time response must be real (record 7 data type "
+                             "is complex)", f"set {index}")
+    data = np.asarray(content["data"], dtype=np.float64)
     bad = ~np.isfinite(data)
     if bad.any():
         raise ChannelError(
@@ -211,6 +218,6 @@ def _time_channel(
         node=int(content.get("rsp_node", 0) or 0) or None,
         direction=_direction(code),
     )
-    return channel, data * factor
+    return channel, to_si(data[np.newaxis, :], np.array([factor]), [name], path)[0]
 
 
