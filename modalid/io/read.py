@@ -11,11 +11,12 @@ suffix                                 reader
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from modalid.errors import InputFileError
+from modalid.errors import InputFileError, ModalidError
 from modalid.frf import FRF
 from modalid.io._common import require_file
 from modalid.io.csv import read_csv_frf, read_csv_record
@@ -47,13 +48,41 @@ def _reader(path: Path, table: dict[str, Callable[..., Any]], what: str) -> Call
     return table[suffix]
 
 
-def read_record(path: str | Path, **kwargs: Any) -> Record:
+# what a reader may raise on a file its checks did not foresee; UnicodeDecodeError is a
+# ValueError, an unreadable file an OSError
+_UNFORESEEN = (ValueError, TypeError, KeyError, IndexError, OverflowError, EOFError,
+               ZeroDivisionError, AttributeError, OSError)
+
+
+def _guarded(reader: Callable[..., Any], path: Path, what: str, **kwargs: Any) -> Any:
+    """``reader(path, **kwargs)``, any error other than a ModalidError turned into one.
+
+    The readers check their input and raise typed errors naming the file and the line / set /
+    key; this is the backstop for what those checks did not foresee, so that no bare
+    ``ValueError`` or ``KeyError`` leaves a reader. Wrong keyword arguments are a
+    programming error and raise TypeError before the file is read.
+    """
+    inspect.signature(reader).bind(path, **kwargs)
+    try:
+        return reader(path, **kwargs)
+    except ModalidError:
+        raise
+    except _UNFORESEEN as err:
+        raise InputFileError(
+            path, f"cannot read {what}: {type(err).__name__}: {err}"
+        ) from err
+
+
+def read_record(path: str | Path, *, strict: bool = False, **kwargs: Any) -> Record:
     """Read a time record, choosing the reader by suffix.
 
     Parameters
     ----------
     path : str or Path
         A ``.uff`` / ``.unv`` / ``.58`` / ``.bunv``, ``.csv`` or ``.npy`` file.
+    strict : bool
+        Refuse a file with sets that are not read (UFF: other datasets or function types),
+        instead of listing them in ``Record.source.skipped``.
     **kwargs
         Passed to the reader (``channels=``, ``sensitivities=`` for UFF and CSV;
         ``sensitivities=``, ``validate=`` for ``.npy``).
@@ -66,13 +95,21 @@ def read_record(path: str | Path, **kwargs: Any) -> Record:
     Raises
     ------
     InputFileError
-        If the file is missing or its suffix is unknown, or the reader's errors.
+        If the file is missing or its suffix is unknown, or the reader's errors; an
+        unforeseen error of a reader is re-raised as InputFileError naming the file.
     """
     path = Path(path)
-    return _reader(path, RECORD_SUFFIXES, "a record")(path, **kwargs)
+    reader = _reader(path, RECORD_SUFFIXES, "a record")
+    return _guarded(reader, path, "a record", strict=strict, **kwargs)  # type: ignore[no-any-return]
 
 
-def read_frf(path: str | Path) -> FRF:
-    """Read FRFs, choosing the reader by suffix (``.uff`` family or ``.csv``)."""
+def read_frf(path: str | Path, *, strict: bool = False) -> FRF:
+    """Read FRFs, choosing the reader by suffix (``.uff`` family or ``.csv``).
+
+    ``strict=True`` refuses a file with sets that are not read (UFF: other datasets or
+    function types, coherence that does not fit), instead of listing them in
+    ``FRF.source.skipped``.
+    """
     path = Path(path)
-    return _reader(path, FRF_SUFFIXES, "an FRF")(path)
+    reader = _reader(path, FRF_SUFFIXES, "an FRF")
+    return _guarded(reader, path, "an FRF", strict=strict)  # type: ignore[no-any-return]
