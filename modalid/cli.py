@@ -45,15 +45,26 @@ def _coherent_band(frf: Any, level: float = 0.9) -> tuple[float, float] | None:
 
 
 # -- info -----------------------------------------------------------------------------------
-def _info_record(path: Path) -> dict[str, Any]:
+def _skipped(source: Any) -> list[dict[str, Any]]:
+    """The sets a reader skipped, as JSON-ready entries."""
+    skipped = source.skipped if source is not None else ()
+    return [{"set": index, "reason": reason} for index, reason in skipped]
+
+
+def _json_number(value: Any) -> Any:
+    """A float as itself when finite, else None (JSON has no NaN / inf)."""
+    return value if not isinstance(value, float) or np.isfinite(value) else None
+
+
+def _info_record(path: Path, *, strict: bool = False) -> dict[str, Any]:
     from modalid.io.read import read_frf, read_record
     from modalid.quality import assess_quality
 
     try:
-        record = read_record(path)
+        record = read_record(path, strict=strict)
     except InputFileError as record_error:
         try:
-            frf = read_frf(path)
+            frf = read_frf(path, strict=strict)
         except ModalidError:
             raise record_error from None
         return {
@@ -69,12 +80,13 @@ def _info_record(path: Path) -> dict[str, Any]:
             "inputs": list(frf.input_names),
             "coherent_band": _coherent_band(frf),
             "sha256": frf.source.sha256 if frf.source else None,
+            "skipped": _skipped(frf.source),
             "units": {"f_min": "Hz", "f_max": "Hz", "df": "Hz", "coherent_band": "Hz"},
         }
     quality = assess_quality(record)
     channels = []
     for channel, stats in zip(record.channels, quality.channels, strict=True):
-        entry = stats.to_dict()
+        entry = {key: _json_number(value) for key, value in stats.to_dict().items()}
         entry.update(
             quantity=channel.quantity.value,
             sensitivity=channel.sensitivity,
@@ -92,8 +104,14 @@ def _info_record(path: Path) -> dict[str, Any]:
         "sha256": record.source.sha256 if record.source else None,
         "channels": channels,
         "flags": sorted({flag for stats in quality.channels for flag in stats.flags}),
+        "skipped": _skipped(record.source),
         "units": {"fs": "Hz", "duration": "s", "pod_length": "m"},
     }
+
+
+def _print_skipped(info: dict[str, Any]) -> None:
+    for entry in info["skipped"]:
+        print(f"  skipped set {entry['set']}: {entry['reason']}")
 
 
 def _print_info(info: dict[str, Any]) -> None:
@@ -108,6 +126,7 @@ def _print_info(info: dict[str, Any]) -> None:
         band = info["coherent_band"]
         if band is not None:
             print(f"  coherence >= 0.9 over {_fmt(band[0])}-{_fmt(band[1])} Hz")
+        _print_skipped(info)
         return
     length = info["pod_length"]
     pod = f", pod length {length * 1e3:.2f} mm" if length else ", pod length unknown"
@@ -119,14 +138,17 @@ def _print_info(info: dict[str, Any]) -> None:
     print(header + f"{'mean':>10}  flags")
     for ch in info["channels"]:
         flags = ", ".join(ch["flags"]) or "ok"
+        rms, peak, mean = (float("nan") if ch[key] is None else ch[key]
+                           for key in ("rms", "peak", "mean"))
         print(
-            f"  {ch['name']:<12} {ch['quantity']:<13} {ch['unit']:<7} {ch['rms']:>10.4g} "
-            f"{ch['peak']:>10.4g} {ch['mean']:>10.3g}  {flags}"
+            f"  {ch['name']:<12} {ch['quantity']:<13} {ch['unit']:<7} {rms:>10.4g} "
+            f"{peak:>10.4g} {mean:>10.3g}  {flags}"
         )
+    _print_skipped(info)
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
-    infos = [_info_record(Path(path)) for path in args.files]
+    infos = [_info_record(Path(path), strict=args.strict) for path in args.files]
     if args.json:
         print(json.dumps(infos if len(infos) > 1 else infos[0], indent=2, allow_nan=False,
                          default=str))
@@ -154,7 +176,9 @@ def _parser() -> argparse.ArgumentParser:
     info.add_argument("files", nargs="+", metavar="FILE", help="UFF, CSV or .npy records / FRFs")
     info.add_argument("--json", action="store_true", help="machine-readable output")
     info.add_argument("--strict", action="store_true",
-                      help="exit 1 when any channel is flagged (clipping, DC offset, ...)")
+                      help="refuse a file with skipped sets (a UFF set of another dataset or "
+                      "function type; exit 2) and exit 1 when any channel is flagged "
+                      "(clipping, DC offset, ...)")
     info.set_defaults(func=_cmd_info)
 
     for register in _REGISTRY:
