@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from modalid.errors import InputFileError, PodTableError, UnitError
-from modalid.io._common import require_file
+from modalid.io._common import require_file, require_line_end
 from modalid.io.atomic import atomic_write_text
 from modalid.podtable import Interpolation, PodTable
 from modalid.records import sha256_of
@@ -236,7 +236,9 @@ def _parse_row(
 def _numbered_rows(file: Path) -> list[tuple[int, list[str]]]:
     """(line number, fields) of the non-blank lines of a CSV file (UTF-8, optional BOM)."""
     out = []
-    for number, raw in enumerate(file.read_bytes().splitlines(), start=1):
+    data = file.read_bytes()
+    require_line_end(file, data[-4096:])
+    for number, raw in enumerate(data.splitlines(), start=1):
         try:
             line = (raw.removeprefix(b"\xef\xbb\xbf") if number == 1 else raw).decode("utf-8")
         except UnicodeDecodeError as err:
