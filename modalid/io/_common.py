@@ -25,6 +25,8 @@ from modalid.units import Quantity, parse_unit, si_unit
 _TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)\s*=\s*([^;]*)")
 _NUMBER_UNIT = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 _FREQUENCY_UNITS = {"": 1.0, "hz": 1.0, "khz": 1e3}
+# characters that break a line in messages or make no sense in a text table (tab is a blank)
+CONTROL_CHARACTERS = re.compile(r"[\x00-\x08\x0b-\x1f\x7f\x85\u2028\u2029]")
 
 # UFF direction codes (dataset 58 record 6) <-> Channel.direction labels
 DIRECTIONS = {1: "+X", -1: "-X", 2: "+Y", -2: "-Y", 3: "+Z", -3: "-Z",

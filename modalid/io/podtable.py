@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from modalid.errors import InputFileError, PodTableError, UnitError
-from modalid.io._common import require_file, require_line_end
+from modalid.io._common import CONTROL_CHARACTERS, require_file, require_line_end
 from modalid.io.atomic import atomic_write_text
 from modalid.podtable import Interpolation, PodTable
 from modalid.records import sha256_of
@@ -99,7 +99,7 @@ def _parse_header(fields: list[str], path: Path, line: int) -> list[tuple[str, f
     for field in fields:
         match = _HEADER.match(field)
         if match is None:
-            raise PodTableError(f"{path}, line {line}: cannot read column header '{field}' "
+            raise PodTableError(f"{path}, line {line}: cannot read column header {field!r} "
                                 "(write it as 'name [unit]')")
         name, unit = match.group(1).lower(), match.group(2)
         if name == "label":
@@ -222,7 +222,7 @@ def _parse_row(
             row[name] = _to_si(value, factor)
         except (DecimalException, ValueError) as err:
             raise PodTableError(
-                f"{file}, line {number}: '{value}' in column {name} is not a number"
+                f"{file}, line {number}: {value!r} in column {name} is not a number"
             ) from err
         if not np.isfinite(row[name]):
             raise PodTableError(f"{file}, line {number}: {name} is {value}")
@@ -247,6 +247,10 @@ def _numbered_rows(file: Path) -> list[tuple[int, list[str]]]:
                                  f"line {number}") from err
         if not line.strip():
             continue
+        control = CONTROL_CHARACTERS.search(line)
+        if control:
+            raise InputFileError(file, f"control character {control.group()!r} at column "
+                                 f"{control.start() + 1}", f"line {number}")
         out.append((number, next(csv.reader([line]))))
     return out
 

@@ -114,6 +114,16 @@ def test_non_utf8_bytes_name_the_line(tmp_path, data):
         read_podtable_csv(path)
 
 
+def test_control_character_and_cut_last_line(tmp_path):
+    path = _write(tmp_path, HEADER + "closed,760.2,2546,0.033,2.50e8,10\x0b31\n")
+    with pytest.raises(InputFileError, match=r"pods.csv \(line 2\): control character '\\x0b'"):
+        read_podtable_csv(path)
+    # cut inside the last number: 1031 read as 10 if it were accepted
+    path = _write(tmp_path, HEADER + "closed,760.2,2546,0.033,2.50e8,10")
+    with pytest.raises(InputFileError, match=r"pods.csv: the last line .* has no line end"):
+        read_podtable_csv(path)
+
+
 def test_crlf_and_bom_are_read(tmp_path):
     text = ("\ufeff# Table 1\r\n" + HEADER.replace("\n", "\r\n")
             + "closed,760.2,2546,0.033,2.50e8,1031\r\n")

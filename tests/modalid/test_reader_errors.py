@@ -623,3 +623,26 @@ def test_info_bad_files_one_line_exit_2(tmp_path, capsys, name, content, match):
 def test_info_folder_one_line_exit_2(tmp_path, capsys):
     (tmp_path / "x.uff").mkdir()
     assert "x.uff: not a file" in _one_line_error(capsys, ["info", str(tmp_path / "x.uff")])
+
+
+@pytest.mark.parametrize(("at", "match"), [
+    (b"time [s]", r"r.csv \(line 3\): control character '\\x0b' at column 5"),
+    (b"# pod_length", r"r.csv \(line 2\): control character '\\x0b' at column 5"),
+])
+def test_control_characters_in_the_header_name_the_line(tmp_path, at, match):
+    path = _lab_csv(tmp_path / "r.csv")
+    data = path.read_bytes()
+    where = data.index(at) + 4
+    path.write_bytes(data[:where] + b"\x0b" + data[where:])
+    with pytest.raises(InputFileError, match=match):
+        read_csv_record(path)
+
+
+@pytest.mark.parametrize("byte", [b"\x0b", b"\x1d", b"\x0c"])
+def test_control_character_in_a_number_gives_one_line(tmp_path, capsys, byte):
+    path = _lab_csv(tmp_path / "r.csv")
+    lines = path.read_bytes().split(b"\n")
+    lines[7] = lines[7][:-2] + byte + lines[7][-2:]
+    path.write_bytes(b"\n".join(lines))
+    line = _one_line_error(capsys, ["info", str(path)])
+    assert re.search(r"r.csv \(line 8\): column 'acc': '.*\\x..*' is not a number", line)

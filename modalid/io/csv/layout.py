@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from modalid.errors import ChannelError, InputFileError, UnitError
 from modalid.io._common import (
+    CONTROL_CHARACTERS,
     load_sidecar,
     parse_frequency,
     parse_tokens,
@@ -59,14 +60,23 @@ class _Header:
 
 
 def decode_line(raw: bytes, path: Path, number: int) -> str:
-    """Line ``number`` of ``path`` as text; InputFileError naming line and column if not UTF-8."""
+    """Line ``number`` of ``path`` as text; InputFileError naming line and column if not UTF-8.
+
+    Control characters (other than tab and the line end) are refused too: they have no
+    place in a header, a column name or a number, and would break the one-line messages.
+    """
     try:
-        return raw.decode("utf-8")
+        line = raw.decode("utf-8")
     except UnicodeDecodeError as err:
         raise InputFileError(
             path, f"byte 0x{raw[err.start]:02x} at column {err.start + 1} is not UTF-8 text "
             "(save the file as UTF-8)", f"line {number}",
         ) from err
+    control = CONTROL_CHARACTERS.search(line.rstrip("\r\n"))
+    if control:
+        raise InputFileError(path, f"control character {control.group()!r} at column "
+                             f"{control.start() + 1}", f"line {number}")
+    return line
 
 
 def _read_header(path: Path) -> _Header:

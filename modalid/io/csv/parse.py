@@ -63,7 +63,7 @@ def _locate_text(
         name = column_names[column]
         if garbage.any():
             row = int(np.argmax(garbage.to_numpy()))
-            return InputFileError(path, f"column '{name}': '{text.iloc[row]}' is not a number",
+            return InputFileError(path, f"column '{name}': {text.iloc[row]!r} is not a number",
                                   f"line {skip + 1 + row}")
         if nan_text.any():
             rows = np.flatnonzero(nan_text.to_numpy())
