@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from modalid import __version__
-from modalid.errors import InputFileError, ModalidError
+from modalid.errors import ModalidError
 from modalid.units import Quantity
 
 __all__ = ["main"]
@@ -57,16 +57,16 @@ def _json_number(value: Any) -> Any:
 
 
 def _info_record(path: Path, *, strict: bool = False) -> dict[str, Any]:
-    from modalid.io.read import read_frf, read_record
+    from modalid.io.read import holds_frf, read_frf, read_record
     from modalid.quality import assess_quality
 
     try:
         record = read_record(path, strict=strict)
-    except InputFileError as record_error:
+    except ModalidError as record_error:
         try:
             frf = read_frf(path, strict=strict)
-        except ModalidError:
-            raise record_error from None
+        except ModalidError as frf_error:
+            raise (frf_error if holds_frf(path) else record_error) from None
         return {
             "file": str(path),
             "kind": "frf",

@@ -22,9 +22,12 @@ from modalid.io._common import require_file
 from modalid.io.csv import read_csv_frf, read_csv_record
 from modalid.io.npy import read_npy_record
 from modalid.io.uff import read_uff_frf, read_uff_record
+from modalid.io.uff.codes import _COHERENCE, _FRF
+from modalid.io.uff.fields import _function, _is_time
+from modalid.io.uff.load import _load
 from modalid.records import Record
 
-__all__ = ["FRF_SUFFIXES", "RECORD_SUFFIXES", "read_frf", "read_record"]
+__all__ = ["FRF_SUFFIXES", "RECORD_SUFFIXES", "holds_frf", "read_frf", "read_record"]
 
 _UFF = (".uff", ".unv", ".58", ".bunv")
 RECORD_SUFFIXES: dict[str, Callable[..., Record]] = {
@@ -113,3 +116,33 @@ def read_frf(path: str | Path, *, strict: bool = False) -> FRF:
     path = Path(path)
     reader = _reader(path, FRF_SUFFIXES, "an FRF")
     return _guarded(reader, path, "an FRF", strict=strict)  # type: ignore[no-any-return]
+
+
+def holds_frf(path: str | Path) -> bool:
+    """Whether a file looks like FRFs rather than a record, without reading it whole.
+
+    For a file that neither :func:`read_record` nor :func:`read_frf` accepts, this says
+    whose error to show: a CSV whose column row starts with ``freq`` / ``frequency`` / ``f``,
+    or a UFF whose dataset-58 sets hold FRFs / coherence and no time response.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if not path.is_file():
+        return False
+    if suffix == ".csv":
+        with open(path, "rb") as handle:
+            for raw in handle:
+                text = raw.decode("utf-8", errors="replace").strip()
+                if text and not text.startswith("#"):
+                    first = text.split(",", 1)[0].split("[", 1)[0].strip().lower()
+                    return first in ("freq", "frequency", "f")
+        return False
+    if suffix in _UFF:
+        try:
+            sets = _load(path).sets
+        except InputFileError:
+            return False
+        functions = {_function(s) for s in sets if s["type"] == 58}
+        return bool(functions & {_FRF, _COHERENCE}) and not any(
+            _is_time(s) for s in sets if s["type"] == 58)
+    return False

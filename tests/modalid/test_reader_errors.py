@@ -646,3 +646,25 @@ def test_control_character_in_a_number_gives_one_line(tmp_path, capsys, byte):
     path.write_bytes(b"\n".join(lines))
     line = _one_line_error(capsys, ["info", str(path)])
     assert re.search(r"r.csv \(line 8\): column 'acc': '.*\\x..*' is not a number", line)
+
+
+def test_info_reads_a_csv_frf_and_names_its_own_error(tmp_path, rng, capsys):
+    path = write_csv_frf(_frf(rng), tmp_path / "h.csv")
+    assert main(["info", "--json", str(path)]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert (info["kind"], info["n_lines"], info["outputs"]) == ("frf", 16, ["acc1"])
+    lines = path.read_text().splitlines()
+    lines[-1] = lines[-1].rsplit(",", 1)[0] + ",1.5"
+    path.write_text("\n".join(lines) + "\n")
+    line = _one_line_error(capsys, ["info", str(path)])
+    assert f"h.csv: channel 'coherence acc1': 1 values outside [0, 1], first 1.5 at line " \
+           f"{len(lines)}" in line
+
+
+def test_info_names_the_frf_error_of_a_bad_uff_frf(tmp_path, capsys):
+    path = write_uff_frf(_constant_frf(4), tmp_path / "c.uff")
+    data = path.read_bytes()
+    at = data.index(b"   5.00000000000e-01")
+    path.write_bytes(data[:at] + data[at:].replace(b"5.00000000000e-01", b"1.50000000000e+00", 1))
+    assert "c.uff (set 2): coherence of 'acc1' has 1 values outside [0, 1]" in _one_line_error(
+        capsys, ["info", str(path)])
