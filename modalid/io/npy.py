@@ -20,7 +20,15 @@ Layout
 ``fs`` is a number [Hz] or text with a unit (``"16.384 kHz"``); ``pod_length`` a number [m]
 or text with a length unit; per channel ``name`` and ``unit`` are required, ``quantity``,
 ``sensitivity``, ``node`` and ``direction`` as in the CSV layout. ``layout`` may be left out
-when only one axis of the array has the length of ``channels``.
+when only one axis of the array has the length of ``channels``. The sidecar is checked
+against a declared schema (``modalid.io._schema.NPY_SIDECAR``): types, ranges (``fs`` and
+``pod_length`` > 0), allowed values, required and unknown keys, each error naming the key
+(``key 'channels[1].unit'``).
+
+The ``.npy`` header is checked before the array is mapped: a garbled header, a negative
+length in its shape, or data bytes that are not exactly what the shape and dtype announce
+(a memory map would silently leave out samples beyond a too small shape) are an
+:class:`~modalid.errors.InputFileError` naming the file.
 
 The array is opened with ``numpy.load(mmap_mode="r")``: nothing is read until blocks are
 asked for. :func:`read_npy_record` returns a :class:`~modalid.records.Record` whose samples

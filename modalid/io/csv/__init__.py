@@ -32,9 +32,23 @@ A header block of leading ``#`` lines, one column row, one data row per sample::
 * Sidecar: ``<name>.json`` or ``<name>.toml`` beside the CSV (``run.csv.json``) may hold
   ``fs``, ``pod_length``, ``channels`` (a table per channel name) and ``metadata``; a key
   given both there and in the header block is an error.
+* Sidecar schema (``modalid.io._schema``): ``fs`` and ``pod_length`` a number > 0 or text
+  with a unit; ``channels`` a table of tables with ``quantity`` (one of the
+  :class:`~modalid.units.Quantity` values), ``unit``, ``sensitivity`` (text), ``node`` (an
+  integer >= 0), ``direction`` (``+X`` ... ``-RZ``); ``metadata`` a table of text, numbers
+  or booleans. A wrong type (``metadata = 5``, ``channels = true``), a value out of range
+  (``"fs": 0``) or an unknown key (listed with the known ones) is an InputFileError naming
+  the sidecar and the key (``key 'channels.acc.node'``).
+* Text: UTF-8 (a byte-order mark is allowed), LF or CRLF line ends. A byte that is not
+  UTF-8 or a control character in the header or column row is an error naming the line and
+  column (no Latin-1 guess: a wrong guess would change channel names and units silently);
+  save the file as UTF-8. The last line must end with a line end: a file cut inside its
+  last line (whose last number would read shortened) is refused as truncated.
 * Errors name the file and the channel / line: missing or duplicated channel, empty field,
   NaN / inf (count and first line), non-numeric value, ragged row, unequal column lengths,
-  non-monotonic or non-uniform time, unknown unit, no rate.
+  non-monotonic or non-uniform time, unknown unit, no rate, a header value out of range
+  (``# fs: 0``, ``# pod_length: -1 m``, ``node=-3``, ``direction=up``), a value that
+  overflows in SI units (``1e308`` in a ``[g]`` column).
 
 Written records are SI, carry ``fs`` and a time column, and use shortest round-trip numbers,
 so they read back bit for bit. :class:`CsvStream` reads a record far larger than memory in
@@ -56,6 +70,10 @@ FRF layout
 Per output / input pair ``<out>/<in> re`` + ``im`` or ``<out>/<in> mag`` + ``phase [deg]``
 (or ``[rad]``) in output unit / input unit; optional ``coherence <out> [1]`` for every output.
 The ``# output`` / ``# input`` lines may be left out when the column names give the channels.
+An FRF has at least two lines, frequencies >= 0 and increasing, coherence in [0, 1];
+``# quantity`` is one of receptance / mobility / accelerance (and must fit the units),
+``# estimator`` one of H1, H2, Hv, model, file, ``# n_averages`` an integer >= 1,
+``# window_decay_rate`` a number >= 0 [1/s]; each is checked naming its line.
 The full description with examples is ``docs/csv_layout.md``.
 """
 

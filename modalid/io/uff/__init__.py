@@ -9,8 +9,14 @@ Reading
 -------
 * **Channels.** Each dataset 58 time response (function type 1, or type 0 over a time
   abscissa) is one channel; all of them in the file form one record and must share the
-  sampling interval, start time and length. Other dataset-58 functions are skipped and listed
-  in ``Record.metadata["skipped_sets"]``.
+  sampling interval, start time and length.
+* **Nothing skipped without a word.** Datasets 58, 151 and 164 are read; a set of any other
+  dataset number (2411 geometry, or a garbled ``58`` line read as ``59``), a dataset-58
+  function the reader does not take (an FRF in a record file, a time response in an FRF
+  file) and a coherence set that does not fit the FRFs are listed in ``source.skipped`` as
+  (set index, reason), and by ``modalid info``. ``strict=True`` (``modalid info --strict``)
+  refuses such a file, naming the first skipped set. A dataset number <= 0 is a garbled
+  file.
 * **Channel name.** ID line 1, when every time set has a distinct one that is not ``NONE``;
   otherwise ``<node><direction>`` from record 6 (``"3+Z"``, ``"7"`` for a scalar DOF), with
   ``_set<i>`` appended where that is still not unique. ``Channel.node`` / ``direction`` come
@@ -30,7 +36,13 @@ Reading
   (any length unit), ``fs=16384.0 Hz`` (the exact rate), ``sensitivity=0.0102 V/m/s^2``;
   for FRFs also ``response=`` / ``reference=`` (channel names), ``estimator=``,
   ``n_averages=``, ``window_decay_rate=`` [1/s], ``f0=`` / ``df=`` [Hz] (the exact frequency
-  axis). Values found in several places must agree.
+  axis). Values found in several places must agree; ``fs``, ``df`` and ``pod_length`` must
+  be > 0 and finite, ``n_averages`` an integer >= 1, ``window_decay_rate`` >= 0.
+* **Checks.** A dataset 58 that pyuff returns without its values (record 7 data type code
+  changed), a non-positive abscissa increment, a complex time response, values that
+  overflow in SI units, an FRF of fewer than two lines and coherence outside [0, 1] are
+  :class:`~modalid.errors.InputFileError` / :class:`~modalid.errors.ChannelError` naming the
+  file and the set.
 * **Sampling rate.** Record 7 stores ``dt`` with six significant digits (``E13.5``), so a
   16384 Hz record reads back as 16383.988 Hz. The rate is the ``fs=`` token when present (it
   must agree with ``dt``), else the nearest integer rate if it reproduces the stored ``dt`` at
