@@ -668,3 +668,27 @@ def test_info_names_the_frf_error_of_a_bad_uff_frf(tmp_path, capsys):
     path.write_bytes(data[:at] + data[at:].replace(b"5.00000000000e-01", b"1.50000000000e+00", 1))
     assert "c.uff (set 2): coherence of 'acc1' has 1 values outside [0, 1]" in _one_line_error(
         capsys, ["info", str(path)])
+
+
+def test_uff_record_of_one_sample(tmp_path):
+    record = Record(np.array([[1.0, 2.0]]), 100.0, (Channel("a", Quantity.FORCE),))
+    path = write_uff_record(record, tmp_path / "r.uff")
+    data = path.read_bytes().replace(b"         4         2         1",
+                                     b"         4         1         1")
+    path.write_bytes(data.replace(b"   1.00000000000e+00   2.00000000000e+00",
+                                  b"   1.00000000000e+00"))
+    with pytest.raises(InputFileError, match=r"r.uff \(set 1\): a record needs at least two"):
+        read_record(path)
+
+
+def test_csv_frf_negative_magnitude(tmp_path, rng):
+    path = write_csv_frf(_frf(rng), tmp_path / "m.csv", form="magphase")
+    lines = path.read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if line.startswith("freq"))
+    fields = lines[first + 3].split(",")
+    fields[1] = "-" + fields[1]
+    lines[first + 3] = ",".join(fields)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ChannelError, match=rf"channel 'acc1/force mag': magnitude -.* < 0 at "
+                       rf"line {first + 4}"):
+        read_csv_frf(path)

@@ -174,6 +174,11 @@ def read_csv_frf(path: str | Path, *, strict: bool = False) -> FRF:
             if form == "reim":
                 frf_values[o, i] = (column[first] + 1j * column[second]) * factor
             else:
+                negative = column[first] < 0
+                if negative.any():
+                    row = int(np.argmax(negative))
+                    raise ChannelError(first, f"magnitude {column[first][row]:g} < 0 at line "
+                                       f"{header.first_line + row}", path)
                 phase = column[second] * _PHASE_UNITS[(units[second] or "").strip().lower()]
                 frf_values[o, i] = column[first] * np.exp(1j * phase) * factor
             bad = ~np.isfinite(frf_values[o, i])

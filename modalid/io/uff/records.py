@@ -150,6 +150,9 @@ def _record_rate(series: Sequence[tuple[int, Mapping[str, Any]]], path: Path) ->
     first_index, first = series[0]
     start, dt = _even_axis(first, f"set {first_index}", path)
     length = len(first["data"])
+    if length < 2:
+        raise InputFileError(path, f"a record needs at least two samples, the set holds "
+                             f"{length}", f"set {first_index}")
     tokens: dict[str, float] = {}
     for index, content in series:
         where = f"set {index}"
