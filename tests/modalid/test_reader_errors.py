@@ -692,3 +692,15 @@ def test_csv_frf_negative_magnitude(tmp_path, rng):
     with pytest.raises(ChannelError, match=rf"channel 'acc1/force mag': magnitude -.* < 0 at "
                        rf"line {first + 4}"):
         read_csv_frf(path)
+
+
+def test_header_keys_of_the_other_kind_are_refused_not_ignored(tmp_path, rng):
+    path = _lab_csv(tmp_path / "r.csv", extra_header=("# quantity: bogus",))
+    with pytest.raises(InputFileError, match=r"r.csv \(line 3\): header key 'quantity' belongs "
+                       "in a CSV FRF, not in a record"):
+        read_csv_record(path)
+    path = write_csv_frf(_frf(rng), tmp_path / "h.csv")
+    path.write_text("# fs: 1024 Hz\n" + path.read_text())
+    with pytest.raises(InputFileError, match=r"h.csv \(line 1\): header key 'fs' belongs in a "
+                       "CSV record, not in an FRF"):
+        read_csv_frf(path)

@@ -23,7 +23,13 @@ from modalid.io._common import (
     split_number_unit,
 )
 from modalid.io.atomic import atomic_write
-from modalid.io.csv.layout import _Header, _read_header, _split_column, channel_place
+from modalid.io.csv.layout import (
+    _Header,
+    _read_header,
+    _split_column,
+    channel_place,
+    refuse_keys,
+)
 from modalid.io.csv.parse import _check_missing, _read_block, _trim_blank_tail
 from modalid.io.csv.records import _check_writable_name
 from modalid.records import Channel, Source
@@ -97,6 +103,7 @@ def read_csv_frf(path: str | Path, *, strict: bool = False) -> FRF:
     """
     path = require_file(path)
     header = _read_header(path)
+    refuse_keys(header, ("fs", "pod_length"), "a CSV record", "an FRF")
     raw = [_split_column(c) for c in header.columns]
     names = [n for n, _ in raw]
     units = {n: u for n, u in raw}

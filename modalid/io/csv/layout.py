@@ -31,7 +31,9 @@ _COLUMN = re.compile(r"^\s*(.*?)\s*(?:\[([^\]]*)\])?\s*$")
 _TIME_NAMES = ("time", "t")
 _TIME_UNITS = {None: 1.0, "": 1.0, "s": 1.0, "ms": 1e-3}
 _CHANNEL_KEYS = {"quantity", "unit", "sensitivity", "node", "direction"}
-_RESERVED = {"fs", "pod_length", "quantity", "estimator", "n_averages", "window_decay_rate"}
+_RECORD_KEYS = ("fs", "pod_length")
+FRF_KEYS = ("quantity", "estimator", "n_averages", "window_decay_rate")
+_RESERVED = {*_RECORD_KEYS, *FRF_KEYS}
 
 
 @dataclass
@@ -115,6 +117,14 @@ def _read_header(path: Path) -> _Header:
     if blank:
         raise InputFileError(path, "empty file (no header block, no column row)")
     raise InputFileError(path, "no column row after the header block")
+
+
+def refuse_keys(header: _Header, keys: tuple[str, ...], other: str, this: str) -> None:
+    """InputFileError naming the line of a header key of the other file kind (not ignored)."""
+    for key in keys:
+        if key in header.entries:
+            raise InputFileError(header.path, f"header key '{key}' belongs in {other}, not in "
+                                 f"{this}", header.where(key))
 
 
 def _merge_sidecar(header: _Header) -> None:
@@ -239,6 +249,7 @@ def channel_place(
 
 def _layout(path: Path, sensitivities: Mapping[str, str] | None) -> _Layout:
     header = _read_header(path)
+    refuse_keys(header, FRF_KEYS, "a CSV FRF", "a record")
     _merge_sidecar(header)
     names: list[str] = []
     time_column: int | None = None
