@@ -98,9 +98,12 @@ def parse_sensitivity(text: str) -> tuple[Quantity, float]:
     if denominator.startswith("(") and denominator.endswith(")"):
         denominator = denominator[1:-1]
     quantity, factor = parse_unit(denominator)
-    if value == 0.0 or not np.isfinite(value):
-        raise UnitError(unit, f"sensitivity '{text}' is not usable")
-    return quantity, value * volt_factor / factor
+    volts_per_si = value * volt_factor / factor
+    # usable: finite, not zero, and its inverse (volts to SI) finite too
+    if not np.isfinite(volts_per_si) or volts_per_si == 0.0 or not np.isfinite(1.0 / volts_per_si):
+        raise UnitError(unit, f"sensitivity '{text}' is not usable (zero, too small or not "
+                        "finite)")
+    return quantity, volts_per_si
 
 
 def format_sensitivity(quantity: Quantity, sensitivity: float) -> str:

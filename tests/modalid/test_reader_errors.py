@@ -704,3 +704,11 @@ def test_header_keys_of_the_other_kind_are_refused_not_ignored(tmp_path, rng):
     with pytest.raises(InputFileError, match=r"h.csv \(line 1\): header key 'fs' belongs in a "
                        "CSV record, not in an FRF"):
         read_csv_frf(path)
+
+
+@pytest.mark.parametrize("sensitivity", ["2e-320 mV/g", "0 mV/g", "1e400 mV/g", "nan V/N"])
+def test_unusable_sensitivity_names_the_channel(tmp_path, sensitivity):
+    header = (f"# channel acc: sensitivity={sensitivity}",)
+    path = _lab_csv(tmp_path / "r.csv", extra_header=header, unit="mV")
+    with pytest.raises(ChannelError, match=r"r.csv: channel 'acc': bad sensitivity"):
+        read_csv_record(path)
