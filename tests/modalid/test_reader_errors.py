@@ -712,3 +712,14 @@ def test_unusable_sensitivity_names_the_channel(tmp_path, sensitivity):
     path = _lab_csv(tmp_path / "r.csv", extra_header=header, unit="mV")
     with pytest.raises(ChannelError, match=r"r.csv: channel 'acc': bad sensitivity"):
         read_csv_record(path)
+
+
+@pytest.mark.parametrize("binary", [False, True])
+def test_uff_control_character_in_an_id_line(tmp_path, rng, binary):
+    path = write_uff_record(_record(rng), tmp_path / "r.uff", binary=binary)
+    data = path.read_bytes()
+    at = data.index(b"\nacc1") + 4  # ID line 1 of set 2 holds the channel name
+    path.write_bytes(data[:at] + b"\x07" + data[at + 1:])
+    with pytest.raises(InputFileError, match=r"r.uff \(set 2\): control character .\\x07. in "
+                       "id1"):
+        read_uff_record(path)

@@ -13,6 +13,7 @@ from typing import Any
 import pyuff
 
 from modalid.errors import InputFileError
+from modalid.io._common import CONTROL_CHARACTERS
 
 logger = logging.getLogger(__name__)
 
@@ -103,7 +104,16 @@ READ_TYPES = (58, 151, 164)  # datasets read; any other is reported as skipped
 
 
 def _check_fields(content: dict[str, Any], report: Path, index: int) -> None:
-    """InputFileError naming the set when pyuff returned a dataset 58 without its values."""
+    """InputFileError naming the set when pyuff returned a dataset 58 without its values.
+
+    A text field (ID lines, labels) holding a control character is refused too: it becomes
+    a channel name or unit, and would break the one-line messages that quote it.
+    """
+    for key, value in content.items():
+        control = CONTROL_CHARACTERS.search(value) if isinstance(value, str) else None
+        if control:
+            raise InputFileError(report, f"control character {control.group()!r} in {key}",
+                                 f"set {index}")
     missing = [key for key in _FIELDS_58 if key not in content]
     if missing:
         raise InputFileError(
