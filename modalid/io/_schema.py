@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from modalid.errors import InputFileError
-from modalid.io._common import DIRECTION_CODES
+from modalid.io._common import CONTROL_CHARACTERS, DIRECTION_CODES
 from modalid.units import Quantity
 
 Check = Callable[[Any], str | None]  # returns what is wrong with a value, or None
@@ -96,6 +96,10 @@ def check_table(
         if not any(_kind_ok(value, kind) for kind in spec.kinds):
             raise InputFileError(path, f"must be {' or '.join(spec.kinds)}, not "
                                  f"{_type_name(value)} ({value!r})", where)
+        control = CONTROL_CHARACTERS.search(value) if isinstance(value, str) else None
+        if control:
+            raise InputFileError(path, f"control character {control.group()!r} in {value!r}",
+                                 where)
         problem = spec.check(value) if spec.check is not None else None
         if problem:
             raise InputFileError(path, problem, where)

@@ -362,6 +362,8 @@ _CHANNELS = [{"name": "force", "unit": "N"}, {"name": "acc1", "unit": "m/s^2"}]
         ({"fs": 1024, "channels": [_CHANNELS[0], _CHANNELS[0]]}, r"channel 'force': named twice"),
         ({"fs": 1024, "channels": _CHANNELS, "metadata": {"a": {"b": 1}}},
          r"key 'metadata.a'\): must be text"),
+        ({"fs": 1024, "channels": [{"name": "f\x0b", "unit": "N"}, _CHANNELS[1]]},
+         r"key 'channels\[0\].name'\): control character '\\x0b'"),
     ],
 )
 def test_npy_sidecar_schema(tmp_path, rng, side, match):
