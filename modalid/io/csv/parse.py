@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from modalid.errors import ChannelError, InputFileError
-from modalid.io.csv.layout import _Layout
+from modalid.io.csv.layout import _Layout, decode_line
 
 _NAN_TEXT = {"nan", "-nan", "+nan", "na", "n/a", "null"}
 TIME_TOLERANCE = 0.05  # allowed deviation of a time stamp from the grid [sampling intervals]
@@ -33,6 +33,18 @@ def _ragged(err: Exception, path: Path) -> InputFileError:
                           f"(unequal row lengths): {err}", location)
 
 
+def _locate_bytes(path: Path, skip: int, err: UnicodeDecodeError) -> InputFileError:
+    """The error for the first line after ``skip`` lines that is not UTF-8."""
+    with open(path, "rb") as handle:
+        for number, raw in enumerate(handle, start=1):
+            if number > skip:
+                try:
+                    decode_line(raw, path, number)
+                except InputFileError as located:
+                    return located
+    return InputFileError(path, f"not UTF-8 text: {err}")
+
+
 def _locate_text(
     path: Path, column_names: Sequence[str], skip: int, n_rows: int | None, err: Exception
 ) -> Exception:
@@ -51,7 +63,7 @@ def _locate_text(
         name = column_names[column]
         if garbage.any():
             row = int(np.argmax(garbage.to_numpy()))
-            return InputFileError(path, f"column '{name}': '{text.iloc[row]}' is not a number",
+            return InputFileError(path, f"column '{name}': {text.iloc[row]!r} is not a number",
                                   f"line {skip + 1 + row}")
         if nan_text.any():
             rows = np.flatnonzero(nan_text.to_numpy())
@@ -70,6 +82,8 @@ def _read_block(
         frame = pd.read_csv(path, nrows=n_rows, **_read_kwargs(len(column_names), skip))
     except pd.errors.EmptyDataError as err:
         raise InputFileError(path, "no data rows") from err
+    except UnicodeDecodeError as err:
+        raise _locate_bytes(path, skip, err) from err
     except pd.errors.ParserError as err:
         raise _ragged(err, path) from err
     except ValueError as err:
