@@ -19,7 +19,7 @@ import numpy as np
 
 from modalid import __version__
 from modalid._cliargs import CliParser, integer, one_line_warnings, output_folder, real
-from modalid.errors import CommandLineError, ModalidError
+from modalid.errors import CommandLineError, InputFileError, ModalidError
 from modalid.units import Quantity
 
 __all__ = ["main"]

@@ -20,6 +20,7 @@ __all__ = [
     "ModalidWarning",
     "OutputPathError",
     "PodTableError",
+    "PodTableOrderWarning",
     "UnitError",
 ]
 
@@ -118,6 +119,10 @@ class OutputPathError(ModalidError, ValueError):
 
 class ModalidWarning(UserWarning):
     """Base class of the warnings issued by :mod:`modalid`."""
+
+
+class PodTableOrderWarning(ModalidWarning):
+    """A pod table's rows were not in increasing pod length and were sorted."""
 
 
 class LowCoherenceWarning(ModalidWarning):

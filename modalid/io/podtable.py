@@ -14,11 +14,14 @@ Format (the bundled ``datasets/paper_table1.csv`` is an example)::
   ``kN/mm``, ``MN/m``; damping ``N s/m``, ``N s/mm``, ``kN s/m``. Values are converted to SI
   once, here.
 * A row with the wrong number of fields, an empty or non-numeric value, NaN / inf, a length,
-  stiffness or frequency <= 0, a damping, damping ratio or standard deviation < 0, or a pod
-  length not above the one of the row before (rows sorted by increasing length, one row per
-  length: a unit slip in one row would otherwise silently reorder the table) raises
+  stiffness or frequency <= 0, or a damping, damping ratio or standard deviation < 0 raises
   :class:`~modalid.errors.PodTableError` naming the file and line. The file is UTF-8 text;
   other bytes raise :class:`~modalid.errors.InputFileError` naming the line.
+* Rows may come in any order: a row whose pod length is below the one of the row before is
+  sorted into place with a :class:`~modalid.errors.PodTableOrderWarning` naming both lines
+  (a unit slip in one row would reorder the table, so it is never done silently). Rows
+  repeated at one length are merged or refused by :meth:`~modalid.podtable.PodTable.from_rows`
+  (inverse-variance means when they agree; an error naming the length otherwise).
 """
 
 from __future__ import annotations
@@ -26,13 +29,14 @@ from __future__ import annotations
 import csv
 import io
 import re
+import warnings
 from decimal import Decimal, DecimalException
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from modalid.errors import InputFileError, PodTableError, UnitError
+from modalid.errors import InputFileError, PodTableError, PodTableOrderWarning, UnitError
 from modalid.io._common import CONTROL_CHARACTERS, require_file, require_line_end
 from modalid.io.atomic import atomic_write_text
 from modalid.podtable import Interpolation, PodTable
@@ -190,15 +194,11 @@ def read_podtable_csv(
                 f"{file}, line {number}: {len(fields)} fields, the header has {len(columns)}"
             )
         row = _parse_row(columns, fields, file, number)
-        if rows and row["pod_length"] <= rows[-1]["pod_length"]:
-            same = row["pod_length"] == rows[-1]["pod_length"]
-            raise PodTableError(
-                f"{file}, line {number}: pod length {row['pod_length']:g} m "
-                + (f"repeats line {lines[-1]} (one row per length; merge repeated tests "
-                   "before writing the table)" if same else
-                   f"is below {rows[-1]['pod_length']:g} m of line {lines[-1]} (rows must be "
-                   "sorted by increasing pod length; a unit slip reorders them)")
-            )
+        if rows and row["pod_length"] < rows[-1]["pod_length"]:
+            warnings.warn(
+                f"{file}, line {number}: pod length {row['pod_length'] * 1e3:g} mm is below "
+                f"{rows[-1]['pod_length'] * 1e3:g} mm of line {lines[-1]}: rows sorted by pod "
+                "length (check the row for a unit slip)", PodTableOrderWarning, stacklevel=2)
         rows.append(row)
         lines.append(number)
     if columns is None:

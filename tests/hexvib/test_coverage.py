@@ -178,7 +178,7 @@ def test_cli_modes_with_a_one_row_table(tmp_path, capsys):
 
 
 def test_cli_modes_outside_a_two_row_table(tmp_path, capsys):
-    pods = _pod_csv(tmp_path / "two.csv", [("b", 900, K1, C1), ("a", 812, K0, C0)])
+    pods = _pod_csv(tmp_path / "two.csv", [("a", 812, K0, C0), ("b", 900, K1, C1)])
     argv = ["modes", "--pose", "0", "0", "710", "0", "0", "0", "--mass", "40.6",
             "--pods", str(pods)]
     assert main(argv) == 2

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from modalid_datasets import dataset_path
 
-from modalid.errors import InputFileError, OutputPathError, PodTableError
+from modalid.errors import InputFileError, OutputPathError, PodTableError, PodTableOrderWarning
 from modalid.io.podtable import read_podtable_csv, write_podtable_csv
 from modalid.podtable import PodTable
 
@@ -76,13 +76,9 @@ def test_writer_never_overwrites_its_source(tmp_path):
         (HEADER + "closed,760.2,2546,0.033,,1031\n", "empty value in column k_t"),
         (HEADER + "closed,760.2,2546,0.033,-2e8,1031\n", "line 2: k_t must be > 0"),
         (HEADER + "closed,760.2,2546,0.033,nan,1031\n", "k_t is nan"),
+        # repeated rows without standard deviations must agree (a row written twice)
         (HEADER + "a,760.2,2546,0.033,2.5e8,1031\nb,760.2,2546,0.033,2.4e8,1031\n",
-         "line 3: pod length 0.7602 m repeats line 2"),
-        (HEADER + "a,760.2,2546,0.033,2.5e8,1031\nb,760.2,2546,0.033,2.5e8,1031\n",
-         "line 3: pod length 0.7602 m repeats line 2"),
-        # a unit slip (86.455 for 864.55 mm) must not silently reorder the table
-        (HEADER + "a,760.2,2546,0.033,2.5e8,1031\nb,86.455,2466,0.037,1.46e8,726\n",
-         "line 3: pod length 0.086455 m is below 0.7602 m of line 2"),
+         "rows 'a', 'b' at pod length 760.20 mm give conflicting k_t"),
         (HEADER + "closed,-760.2,2546,0.033,2.50e8,1031\n", "line 2: pod_length must be > 0"),
         (HEADER + "closed,nan,2546,0.033,2.50e8,1031\n", "line 2: pod_length is nan"),
         (HEADER + "closed,760.2,0,0.033,2.50e8,1031\n", "line 2: f_n must be > 0"),
@@ -142,3 +138,22 @@ def test_a_folder_is_not_a_table(tmp_path):
 def test_missing_file(tmp_path):
     with pytest.raises(InputFileError, match="no such file"):
         read_podtable_csv(tmp_path / "none.csv")
+
+
+def test_rows_out_of_order_are_sorted_with_a_warning_naming_both_lines(tmp_path):
+    # a unit slip (86.455 for 864.55 mm) must not silently reorder the table
+    path = _write(tmp_path, HEADER + "a,760.2,2546,0.033,2.5e8,1031\n"
+                  "b,86.455,2466,0.037,1.46e8,726\n")
+    with pytest.warns(PodTableOrderWarning, match=r"line 3: pod length 86.455 mm is below "
+                      r"760.2 mm of line 2: rows sorted"):
+        table = read_podtable_csv(path)
+    assert table.labels == ("b", "a")
+    assert table.pod_length.tolist() == [0.086455, 0.7602]
+
+
+def test_a_row_written_twice_is_merged_into_one(tmp_path):
+    path = _write(tmp_path, HEADER + "a,760.2,2546,0.033,2.5e8,1031\n"
+                  "b,760.2,2546,0.033,2.5e8,1031\nc,968.9,2368,0.027,1.05e8,381\n")
+    table = read_podtable_csv(path)
+    assert table.n_rows == 2
+    assert table.k_t.tolist() == [2.5e8, 1.05e8]

@@ -52,7 +52,7 @@ def test_csv_frf_round_trip(record, tmp_path):
     (tmp_path / "mm.csv").write_text(text)
     assert read_csv_frf(tmp_path / "mm.csv").pod_length == pytest.approx(LENGTH, rel=1e-15)
     (tmp_path / "bad.csv").write_text(text.replace("812.5 mm", "812.5 Hz"))
-    with pytest.raises(ValueError, match=r"bad\.csv: bad header value"):
+    with pytest.raises(ValueError, match=r"bad\.csv \(line \d+\): pod_length: unknown unit .Hz."):
         read_csv_frf(tmp_path / "bad.csv")
 
 

@@ -4,7 +4,7 @@ tables with repeated or unsorted rows."""
 import numpy as np
 import pytest
 
-from modalid.errors import ExtrapolationError, PodTableError
+from modalid.errors import ExtrapolationError, PodTableError, PodTableOrderWarning
 from modalid.io.podtable import read_podtable_csv
 from modalid.podtable import PodTable
 
@@ -98,13 +98,15 @@ def test_csv_with_unsorted_and_repeated_rows(tmp_path):
     path = tmp_path / "pods.csv"
     path.write_text("label,pod_length [mm],k_t [N/m],c_t [N s/m]\n"
                     "open,900,1.2e8,500\nclosed,812,2.0e8,900\nclosed again,812,2.0e8,900\n")
-    table = read_podtable_csv(path)
+    with pytest.warns(PodTableOrderWarning, match=r"line 3: pod length 812 mm is below 900 mm"):
+        table = read_podtable_csv(path)
     assert table.pod_length.tolist() == [0.812, 0.9]
     assert table.labels == ("closed+closed again", "open")
     path.write_text("label,pod_length [mm],k_t [N/m],c_t [N s/m]\n"
                     "open,900,1.2e8,500\nclosed,812,2.0e8,900\nretest,812,2.1e8,900\n")
     with pytest.raises(PodTableError, match=r"pods\.csv: rows 'closed', 'retest' at pod "
-                                            r"length 812\.00 mm give conflicting k_t"):
+                                            r"length 812\.00 mm give conflicting k_t"), \
+            pytest.warns(PodTableOrderWarning):
         read_podtable_csv(path)
 
 
