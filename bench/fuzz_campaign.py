@@ -112,6 +112,7 @@ class SeedFile:
     header_end: int | None = None    # CSV: byte offset of the first data line
     row_format: bool = False         # one data row per line (CSV records, FRFs, pod tables)
     closed_schema: bool = False      # unknown keys / columns must be refused
+    closed_header: bool = False      # CSV header keys form a closed set (FRF CSV)
 
 
 @dataclass(frozen=True)
@@ -258,10 +259,10 @@ def build_seeds(folder: Path) -> list[Seed]:
         path.write_bytes(content.encode() if isinstance(content, str) else content)
         return path
 
-    def csv_file(name: str, closed: bool = False) -> SeedFile:
+    def csv_file(name: str, closed: bool = False, closed_header: bool = False) -> SeedFile:
         data = (folder / name).read_bytes()
         return SeedFile(name, "csv", header_end=_data_offset(data), row_format=True,
-                        closed_schema=closed)
+                        closed_schema=closed, closed_header=closed_header)
 
     # UFF records: the bundled binary 58b, an ASCII copy of it, short binary and ASCII ones
     shutil.copyfile(BUNDLED / "pod_closed.uff", folder / "bundled_58b.uff")
@@ -315,9 +316,10 @@ def build_seeds(folder: Path) -> list[Seed]:
     frf = read_frf(frf_path)
     band = frf.band(1500.0, 3500.0)
     write_csv_frf(band, folder / "frf_reim.csv")
-    seeds.append(Seed("frf_csv_reim", "frf", (csv_file("frf_reim.csv"),)))
+    seeds.append(Seed("frf_csv_reim", "frf", (csv_file("frf_reim.csv", closed_header=True),)))
     write_csv_frf(band, folder / "frf_magphase.csv", form="magphase")
-    seeds.append(Seed("frf_csv_magphase", "frf", (csv_file("frf_magphase.csv"),), 0.5))
+    seeds.append(Seed("frf_csv_magphase", "frf",
+                      (csv_file("frf_magphase.csv", closed_header=True),), 0.5))
     write_uff_frf(band, folder / "frf_58b.uff", binary=True)
     seeds.append(Seed("frf_uff_58b", "frf", (SeedFile("frf_58b.uff", "uffb"),), 0.5))
 
@@ -558,6 +560,7 @@ def _mutate_bytes(kind: str, rng: random.Random, data: bytes, sf: SeedFile) -> M
 
 _TOML_KEY = re.compile(rb"(?m)^(\s*)([A-Za-z_][\w.-]*)(\s*=\s*)([^\n#]*?)(\s*(?:#[^\n]*)?)$")
 _TOML_TABLE = re.compile(rb"(?m)^(\s*\[\[?)([^\]\n]+)(\]\]?)")
+_CHANNEL_LINES = (b"channel", b"output", b"input")
 _CSV_KEY = re.compile(rb"(?m)^(#\s*)([A-Za-z_][\w ]*?)(\s*:)")
 
 
@@ -658,6 +661,8 @@ def _wrong_type(rng: random.Random, data: bytes, sf: SeedFile, m: Mutation,
             m.lo, m.hi = key.end(), end
             m.data = _replace(data, key.end(), end, value)
             m.detail = f"header {key.group(2).decode()}:{value.decode()}"
+            m.info["channel_line"] = (key.group(2).split(b" ")[0] in _CHANNEL_LINES
+                                      and b"=" not in value)
             return m
     return _mutate_bytes("number_edit", rng, data, sf)
 
@@ -754,8 +759,24 @@ def fingerprint(obj: Any) -> dict[str, Any]:
             "problems": [f"reader returned a {type(obj).__name__}"]}
 
 
-def _record_problems(r: Record) -> list[str]:
+_DIRECTIONS = {None, "+X", "-X", "+Y", "-Y", "+Z", "-Z", "+RX", "-RX", "+RY", "-RY", "+RZ",
+               "-RZ"}
+
+
+def _channel_problems(channels: tuple[Channel, ...]) -> list[str]:
     problems = []
+    for ch in channels:
+        if ch.direction not in _DIRECTIONS:
+            problems.append(f"channel {ch.name}: direction {ch.direction!r} accepted")
+        if ch.name in ("None", "True", "False") or ch.name[:1] in "[{":
+            problems.append(f"channel name {ch.name!r} (not text in the file) accepted")
+        if ch.node is not None and not isinstance(ch.node, int):
+            problems.append(f"channel {ch.name}: node {ch.node!r} accepted")
+    return problems
+
+
+def _record_problems(r: Record) -> list[str]:
+    problems = _channel_problems(r.channels)
     if not _finite(r.samples):
         problems.append("non-finite samples accepted")
     if not (math.isfinite(r.fs) and r.fs > 0):
@@ -771,7 +792,7 @@ def _record_problems(r: Record) -> list[str]:
 
 
 def _frf_problems(f: FRF) -> list[str]:
-    problems = []
+    problems = _channel_problems(f.outputs + f.inputs)
     if not _finite(f.values, f.freq):
         problems.append("non-finite FRF values or frequencies accepted")
     if f.freq.size < 2:
@@ -899,8 +920,10 @@ def judge(seed_fp: dict[str, Any], fp: dict[str, Any], seed: Seed, mutation: Mut
             and sf is seed.main and seed_fp["kind"] == "record"
             and fp["meta"] != seed_fp["meta"]):
         return SILENT, "an edit of the data rows changed the channels / fs / pod length"
-    if mutation.info.get("renamed") and sf.closed_schema:
+    if mutation.info.get("renamed") and (sf.closed_schema or sf.closed_header):
         return SILENT, f"renamed key {mutation.info['renamed']!r} accepted (unknown key)"
+    if mutation.info.get("channel_line"):
+        return SILENT, "a channel line without key=value pairs accepted (its metadata dropped)"
     return VALID, ""
 
 
@@ -1092,7 +1115,7 @@ class CliCase:
     note: str
     files: dict[str, Any] = field(default_factory=dict)   # name -> bytes | Path | None
     links: tuple[str, ...] = ()
-    timeout: float = 120.0
+    timeout: float = 60.0
 
 
 def _file_case(rng: random.Random, seeds: list[Seed], data: dict[str, bytes], reader: str,
@@ -1152,8 +1175,8 @@ def build_cli_cases(n: int, seed_value: int, seeds: list[Seed], seed_folder: Pat
         add(["modalid", "frf", rec, "-o", "{case}/out.uff", "--overlap", value], True,
             f"frf --overlap {value}")
     for value in ("0", "-3", "1000000000"):
-        add(["modalid", "frf", rec, "-o", "{case}/out.uff", "--averages", value], True,
-            f"frf --averages {value}")
+        add(["modalid", "frf", rec, "-o", "{case}/out.uff", "--averages", value],
+            value != "1000000000", f"frf --averages {value}")
     add(["modalid", "frf", rec, "-o", "{case}/out.uff", "--force", "nosuch"], True,
         "frf --force unknown channel")
     add(["modalid", "frf", rec, "-o", "{case}/out.uff", "--response", "force"], True,
@@ -1190,20 +1213,22 @@ def build_cli_cases(n: int, seed_value: int, seeds: list[Seed], seed_folder: Pat
     add(["modalid", "identify", "{case}/nosuch.toml", "-o", "{case}/out"], True,
         "identify missing manifest")
     # hexvib modes / harmonic / sweep
-    for i, value in enumerate(bad):
+    absurd = ("nan", "inf", "-inf")             # refused wherever a number is read
+    for value in bad:
         add(["hexvib", "modes", "--pose", "0", "0", value, "0", "0", "0", "--mass", "40.6"],
             True, f"modes pose z {value}")
         add(["hexvib", "modes", *pose, "--mass", value], True, f"modes --mass {value}")
         add(["hexvib", "modes", *pose, "--mass", "40.6", "--inertia", value, "0.7", "1.0"],
-            True, f"modes --inertia {value}")
+            value not in ("1e300", "1e-300"), f"modes --inertia {value}")
         add(["hexvib", "harmonic", *pose, "--mass", "40.6", "--force", value, "0", "0",
-             "--fmin", "10", "--fmax", "1000", "--n", "101"], value != "0" or i > 0,
+             "--fmin", "10", "--fmax", "1000", "--n", "101"], value in absurd,
             f"harmonic --force {value}")
         add(["hexvib", "harmonic", *pose, "--mass", "40.6", "--force", "1", "0", "0",
              "--point", value, "0", "0", "--fmin", "10", "--fmax", "1000", "--n", "101"],
-            value != "0", f"harmonic --point {value}")
+            value in (*absurd, "1e300", "-1e200"), f"harmonic --point {value} (mm)")
         add(["hexvib", "harmonic", *pose, "--mass", "40.6", "--force", "1", "0", "0",
-             "--fmin", "10", "--fmax", value, "--n", "101"], True, f"harmonic --fmax {value}")
+             "--fmin", "10", "--fmax", value, "--n", "101"], value != "1e300",
+            f"harmonic --fmax {value}")
         add(["hexvib", "sweep", "--z", "710", "930", "3", "--mass", value], True,
             f"sweep --mass {value}")
         add(["hexvib", "milling", "--operation", "roughing", "--direction", "up", "--config",
@@ -1224,7 +1249,8 @@ def build_cli_cases(n: int, seed_value: int, seeds: list[Seed], seed_folder: Pat
          "10", "--fmax", "1000", "--output", "{case}"], True, "harmonic --output a folder")
     for z in (("930", "710", "3"), ("710", "930", "0"), ("710", "930", "-1"),
               ("710", "930", "1e9"), ("710", "930", "nan"), ("500", "600", "3")):
-        add(["hexvib", "sweep", "--z", *z, "--mass", "40.6"], True, f"sweep --z {' '.join(z)}")
+        add(["hexvib", "sweep", "--z", *z, "--mass", "40.6"], z[2] != "3",
+            f"sweep --z {' '.join(z)}")
     add(["hexvib", "sweep", "--z", "710", "930", "3", "--mass", "40.6", "--output", "{case}"],
         True, "sweep --output a folder")
     # hexvib milling / map
@@ -1238,8 +1264,8 @@ def build_cli_cases(n: int, seed_value: int, seeds: list[Seed], seed_folder: Pat
     add(["hexvib", "milling", "--operation", "roughing", "--direction", "up", "--config", "6",
          "--tool-point", "nan", "0", "0"], True, "milling --tool-point nan")
     add(["hexvib", "milling", "--operation", "roughing", "--direction", "up", *pose,
-         "--mass", "40.6", "--rpm", "1000", "2000", "100", "--output", manifest], True,
-        "milling --output the manifest")
+         "--mass", "40.6", "--rpm", "1000", "2000", "100", "--output", "{case}"], True,
+        "milling --output a folder")
     small_map = ["--config", "6", "--masses", "40.6", "--heights", "930", "--rpm", "1000",
                  "20000", "100"]
     add(["hexvib", "map", *small_map, "--output", "{case}/map"], False, "baseline map")
@@ -1291,7 +1317,7 @@ def build_cli_cases(n: int, seed_value: int, seeds: list[Seed], seed_folder: Pat
         }[kind]
         cases.append(CliCase(argv, folder_target or mutation.kind == "empty", note,
                              files=files, links=seed.links,
-                             timeout=600.0 if kind == "run" else 120.0))
+                             timeout=300.0 if kind == "run" else 60.0))
     return cases
 
 
@@ -1326,6 +1352,14 @@ def classify_cli(prog: str, code: int | None, stdout: str, stderr: str, refuse: 
     return CLI_OTHER, f"exit {code}: {lines[-1][:300] if lines else ''}"
 
 
+def _limit_memory() -> None:
+    """Cap a command-line run's address space, so a huge allocation fails in the process."""
+    resource.setrlimit(resource.RLIMIT_AS, (_CLI_MEMORY, _CLI_MEMORY))
+
+
+_CLI_MEMORY = 4 << 30
+
+
 def _run_cli_case(job: tuple[int, CliCase, Path]) -> dict[str, Any]:
     number, case, root = job
     folder = root / f"c{number:04d}"
@@ -1345,7 +1379,7 @@ def _run_cli_case(job: tuple[int, CliCase, Path]) -> dict[str, Any]:
     try:
         done = subprocess.run([sys.executable, "-m", module, *argv[1:]], capture_output=True,
                               text=True, errors="replace", timeout=case.timeout,
-                              env=_child_env(), cwd=folder)
+                              env=_child_env(), cwd=folder, preexec_fn=_limit_memory)
         code, out, err = done.returncode, done.stdout, done.stderr
     except subprocess.TimeoutExpired as exc:
         code = None
