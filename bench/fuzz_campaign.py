@@ -468,7 +468,8 @@ def _mutate_bytes(kind: str, rng: random.Random, data: bytes, sf: SeedFile) -> M
     m = Mutation(kind, sf.name)
     if kind == "truncate_byte":
         cut = rng.randrange(0, max(1, len(data)))
-        boundary = cut == 0 or data[cut - 1:cut] == b"\n"
+        boundary = (cut == 0 or data[cut - 1:cut] == b"\n"
+                    or data[cut:cut + 1] in (b"\n", b"\r"))
         if boundary:
             m.kind = "truncate_line"
         m.lo, m.hi, m.detail, m.data = cut, len(data), f"cut at byte {cut} of {len(data)}", \
@@ -912,9 +913,9 @@ def judge(seed_fp: dict[str, Any], fp: dict[str, Any], seed: Seed, mutation: Mut
                         f"dropped without an error")
     if rows_lost:
         lost = seed_fp["n_rows"] - fp["n_rows"]
-        if (mutation.kind == "line_delete" and sf.row_format and mutation.info.get("data_line")
-                and lost == 1):
-            return VALID, "one data row deleted, one row fewer"
+        joined = original.count(b"\n") - (mutation.data or b"").count(b"\n")
+        if sf.row_format and lost <= joined:
+            return VALID, f"{joined} line end(s) removed, {lost} row(s) fewer"
         return SILENT, f"{seed_fp['n_rows']} rows / samples in the seed, {fp['n_rows']} read"
     if (sf.row_format and sf.header_end is not None and mutation.lo >= sf.header_end
             and sf is seed.main and seed_fp["kind"] == "record"
@@ -991,6 +992,10 @@ class Worker:
 
     def run(self, index: int) -> dict[str, Any]:
         seed, mutation = make_case(self.seed_value, index, self.seeds, self.data)
+        return self.classify(index, seed, mutation)
+
+    def classify(self, index: int, seed: Seed, mutation: Mutation) -> dict[str, Any]:
+        """Read one mutated case and classify the outcome."""
         seed_fp = self.seed_fp(seed)
         path = write_case(self.scratch, seed, mutation, self.seed_folder)
         result = {"index": index, "seed": seed.name, "mutation": mutation.kind,
@@ -1288,8 +1293,10 @@ def build_cli_cases(n: int, seed_value: int, seeds: list[Seed], seed_folder: Pat
     add(["hexvib", "run", manifest, "--fast", "--output", "{case}/existing"], True,
         "run --output an existing file", files={"existing": b"keep me\n"})
 
-    # mutated files through the commands that read them
+    # mutated files through the commands that read them; exit 0 must be refused unless the
+    # reader itself reads the file validly
     cases = list(fixed)
+    judge_worker = Worker(seed_value, seeds, seed_folder, seed_folder.parent / "cli_judge")
     kinds = (("info", 0.30), ("frf", 0.12), ("fit", 0.14), ("identify", 0.12),
              ("pods", 0.12), ("geometry", 0.10), ("run", 0.02), ("sweep_pods", 0.08))
     while len(cases) < n:
@@ -1298,6 +1305,7 @@ def build_cli_cases(n: int, seed_value: int, seeds: list[Seed], seed_folder: Pat
                   "identify": "manifest", "run": "manifest", "pods": "podtable",
                   "sweep_pods": "podtable", "geometry": "geometry"}[kind]
         seed, mutation = _file_case(rng, seeds, data, reader, seed_value, counter)
+        judged = judge_worker.classify(counter[0], seed, mutation)["cls"]
         files = _case_files(seed, mutation, seed_folder)
         main = "{case}/" + seed.main.name
         note = f"{kind}: {seed.name} {mutation.kind} {mutation.detail}"[:200]
@@ -1315,7 +1323,8 @@ def build_cli_cases(n: int, seed_value: int, seeds: list[Seed], seed_folder: Pat
                            "--pods", main],
             "geometry": ["hexvib", "modes", *pose, "--mass", "40.6", "--geometry", main],
         }[kind]
-        cases.append(CliCase(argv, folder_target or mutation.kind == "empty", note,
+        note += f" [reader: {judged}]"
+        cases.append(CliCase(argv, folder_target or judged not in (VALID, LINE_CUT), note,
                              files=files, links=seed.links,
                              timeout=300.0 if kind == "run" else 60.0))
     return cases
@@ -1414,9 +1423,16 @@ def run_cli(args: argparse.Namespace, seeds: list[Seed], seed_folder: Path
     if root.exists():
         shutil.rmtree(root)
     root.mkdir(parents=True)
+    results = []
+    t0 = time.monotonic()
     with ThreadPoolExecutor(args.jobs) as pool:
         jobs = [(i, case, root) for i, case in enumerate(cases)]
-        return list(pool.map(_run_cli_case, jobs))
+        for result in pool.map(_run_cli_case, jobs):
+            results.append(result)
+            if args.progress and len(results) % 50 == 0:
+                print(f"  {len(results)}/{len(cases)} command lines, "
+                      f"{time.monotonic() - t0:.0f} s", file=sys.stderr)
+    return results
 
 
 # -- report -------------------------------------------------------------------------------
@@ -1506,7 +1522,9 @@ def _groups(args: argparse.Namespace, seeds: list[Seed], seed_folder: Path,
         for r in group:
             sig = r.get(key) or "?"
             if cls == SILENT:
-                sig = re.sub(r"-?\d[\d.e+-]*", "N", sig)
+                sig = re.sub(r"^(test|channel) \S+:", r"\1 X:", sig)
+                sig = re.sub(r"'[^']*'|\"[^\"]*\"", "'S'", sig)
+                sig = re.sub(r"-?\b\d[\d.e+-]*|\b(nan|inf)\b", "N", sig)
             sigs[sig].append(r)
         limit = 12 if cls in (NAMED, VALID, LINE_CUT) else 1000
         out += ["", f"### {cls}: {len(group):,} in {len(sigs)} groups", ""]
