@@ -1523,7 +1523,8 @@ def _groups(args: argparse.Namespace, seeds: list[Seed], seed_folder: Path,
             sig = r.get(key) or "?"
             if cls == SILENT:
                 sig = re.sub(r"^(test|channel) \S+:", r"\1 X:", sig)
-                sig = re.sub(r"'[^']*'|\"[^\"]*\"", "'S'", sig)
+                if not sig.startswith("renamed key"):
+                    sig = re.sub(r"'[^']*'|\"[^\"]*\"", "'S'", sig)
                 sig = re.sub(r"-?\b\d[\d.e+-]*|\b(nan|inf)\b", "N", sig)
             sigs[sig].append(r)
         limit = 12 if cls in (NAMED, VALID, LINE_CUT) else 1000
@@ -1589,6 +1590,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="rebuild and read one input, showing its traceback")
     parser.add_argument("--quiet", dest="progress", action="store_false",
                         help="no progress lines on stderr")
+    parser.add_argument("--from-results", action="store_true",
+                        help="report again from OUT/reads.jsonl and OUT/cli.jsonl, no runs")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     seed_folder = args.out / "seeds"
@@ -1599,6 +1602,10 @@ def main(argv: list[str] | None = None) -> int:
             raise SystemExit(f"seed {seed.name} reads with problems: {fp['problems']}")
     if args.replay is not None:
         return replay(args, seeds, seed_folder)
+    if args.from_results:
+        reads, clis = ([json.loads(line) for line in (args.out / name).read_text().splitlines()]
+                       for name in ("reads.jsonl", "cli.jsonl"))
+        return report(args, seeds, seed_folder, reads, clis)
     t0 = time.monotonic()
     reads = run_readers(args, seeds, seed_folder) if args.n else []
     t_reads = time.monotonic() - t0
