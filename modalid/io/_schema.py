@@ -130,10 +130,18 @@ def non_empty(value: Any) -> str | None:
 
 def direction(value: Any) -> str | None:
     """A measurement direction label: ``+X`` ... ``-RZ`` (the sign may be left out)."""
-    label = str(value).strip().upper()
-    if label in DIRECTION_CODES or "+" + label in DIRECTION_CODES:
+    if canonical_direction(value) is not None:
         return None
     return f"direction '{value}' is not one of {', '.join(DIRECTION_CODES)}"
+
+
+def canonical_direction(value: Any) -> str | None:
+    """The label ``+X`` ... ``-RZ`` that ``value`` stands for (``z`` -> ``+Z``); None if none."""
+    label = str(value).strip().upper()
+    for candidate in (label, "+" + label):
+        if candidate in DIRECTION_CODES:
+            return candidate
+    return None
 
 
 def node(value: Any) -> str | None:

@@ -62,7 +62,7 @@ from modalid.io._common import (
     source_files,
     to_si,
 )
-from modalid.io._schema import check_npy_sidecar
+from modalid.io._schema import canonical_direction, check_npy_sidecar
 from modalid.io.atomic import atomic_write, atomic_write_text
 from modalid.records import Channel, Record, RecordLike, Source
 from modalid.units import Quantity, parse_unit
@@ -89,8 +89,9 @@ def _channel(
     if declared is not None and declared.lower() != quantity.value:
         raise UnitError(spec["unit"], f"{path} ({where}): channel '{name}': unit "
                         f"'{spec['unit']}' gives {quantity.value}, 'quantity' says {declared}")
+    label = spec.get("direction")
     channel = Channel(name, quantity, sensitivity=applied, node=spec.get("node"),
-                      direction=spec.get("direction"))
+                      direction=None if label is None else canonical_direction(label))
     return channel, factor
 
 

@@ -1,10 +1,13 @@
-"""Property tests: a campaign manifest with a wrong value raises ManifestError naming the key.
+"""Property tests: a campaign manifest with a wrong value is refused, naming the file and key.
 
 A valid manifest gets one key of ``[defaults]``, of a ``[[test]]`` or of ``[campaign]`` set to
 a value of the wrong type or out of its range (``overlap = 1.5``, ``window = "furlong"``,
-``pod_length_mm = "abc"``, ``band = [3000.0, 2000.0]``), or a table misspelt; reading it must
-raise :class:`~modalid.errors.ManifestError` whose message names the manifest file and the
-key. The settings' ranges are those the estimators and fits accept (``nperseg >= 2``,
+``pod_length_mm = "abc"``, ``band = [3000.0, 2000.0]``), or a table misspelt. A wrong value of
+``[campaign]`` / ``[defaults]`` or a malformed table must raise
+:class:`~modalid.errors.ManifestError` whose message names the manifest file and the key; a
+wrong value in one ``[[test]]`` fails that test only (:attr:`modalid.manifest.TestSpec.error`,
+naming the file and the key), as :mod:`modalid.manifest` documents, so the others still run.
+The settings' ranges are those the estimators and fits accept (``nperseg >= 2``,
 ``0 <= overlap < 1``, ``df > 0``, ``0 <= f_min < f_max``, finite numbers).
 """
 
@@ -99,6 +102,23 @@ def _with(section: str, key: str, value: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _assert_refused(path: Path, section: str, key: str) -> None:
+    """The manifest at ``path`` is refused as the module documents, naming the file and key."""
+    if section != "test":
+        with pytest.raises(ManifestError, match=re.escape(key)) as info:
+            read_manifest(path)
+        assert "manifest.toml" in str(info.value)
+        return
+    try:
+        manifest = read_manifest(path)
+    except ManifestError as err:  # a test entry too broken to name (no usable id)
+        assert key in str(err) and "manifest.toml" in str(err)
+        return
+    (test,) = manifest.tests
+    assert test.error is not None, f"{key}: accepted"
+    assert key in test.error and "manifest.toml" in test.error
+
+
 def test_base_manifest_reads(tmp_path):
     path = tmp_path / "manifest.toml"
     path.write_text(BASE)
@@ -109,16 +129,14 @@ def test_base_manifest_reads(tmp_path):
 
 @FUZZ
 @given(data=st.data())
-def test_wrong_value_raises_manifest_error_naming_the_key(data):
+def test_wrong_value_is_refused_naming_the_key(data):
     section = data.draw(st.sampled_from(sorted(SECTION_KEYS)), label="section")
     key = data.draw(st.sampled_from(SECTION_KEYS[section]), label="key")
     value = data.draw(st.sampled_from(WRONG[key]), label="value")
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "manifest.toml"
         path.write_text(_with(section, key, value))
-        with pytest.raises(ManifestError, match=re.escape(key)) as info:
-            read_manifest(path)
-    assert "manifest.toml" in str(info.value)
+        _assert_refused(path, section, key)
 
 
 CASES = [(section, key, value) for section, keys in sorted(SECTION_KEYS.items())
@@ -127,13 +145,11 @@ CASES = [(section, key, value) for section, keys in sorted(SECTION_KEYS.items())
 
 @pytest.mark.parametrize(("section", "key", "value"), CASES,
                          ids=[f"{s}.{k}={v}" for s, k, v in CASES])
-def test_every_wrong_value_raises_manifest_error(tmp_path, section, key, value):
+def test_every_wrong_value_is_refused(tmp_path, section, key, value):
     """The whole table of wrong values, one case each (the property above samples it)."""
     path = tmp_path / "manifest.toml"
     path.write_text(_with(section, key, value))
-    with pytest.raises(ManifestError, match=re.escape(key)) as info:
-        read_manifest(path)
-    assert "manifest.toml" in str(info.value)
+    _assert_refused(path, section, key)
 
 
 def _without(table: str) -> str:

@@ -21,7 +21,7 @@ from modalid.io._common import (
     resolve_voltage,
     sidecar_of,
 )
-from modalid.io._schema import check_csv_sidecar, direction
+from modalid.io._schema import canonical_direction, check_csv_sidecar, direction
 from modalid.records import Channel
 from modalid.units import Quantity, parse_unit
 
@@ -244,7 +244,7 @@ def channel_place(
     problem = None if label is None else direction(label)
     if problem:
         raise InputFileError(path, f"channel '{name}': {problem}", where)
-    return node, label
+    return node, None if label is None else canonical_direction(label)
 
 
 def _layout(path: Path, sensitivities: Mapping[str, str] | None) -> _Layout:
