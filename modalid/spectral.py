@@ -1,15 +1,14 @@
 """Welch auto- and cross-spectral matrices of a record, accumulated segment by segment.
 
 The record is read block by block (:meth:`RecordLike.blocks`); Welch segments may straddle
-block boundaries, so the samples of a segment not yet complete are carried over to the next
-block. Only a bounded number of segments is held at any time, so the memory used beyond the
-block being read does not depend on the length of the record.
+block boundaries. Only a bounded number of segments is held at any time, so the memory used
+beyond the block being read does not depend on the length of the record. The engine (the
+segments, threads and running sums) is :mod:`modalid._welch`.
 
 Conventions are those of :func:`scipy.signal.csd` and :func:`scipy.signal.welch`:
 
 * periodic windows, as :func:`scipy.signal.get_window` (``fftbins=True``) gives them: Hann
-  ``0.5 - 0.5 cos(2 pi k / nperseg)`` (equal to scipy's to rounding, computed here so that
-  estimating needs no import of :mod:`scipy.signal`, 0.8 s), rectangular ones;
+  ``0.5 - 0.5 cos(2 pi k / nperseg)`` (equal to scipy's to rounding), rectangular ones;
 * each segment is detrended (``"constant"``: its mean removed) before it is windowed;
 * ``scaling="density"``: one-sided spectral densities ``2 / (fs * sum(w**2))`` times the
   segment-averaged products (the 0 Hz and, for even ``nperseg``, the Nyquist line are not
@@ -19,25 +18,21 @@ Conventions are those of :func:`scipy.signal.csd` and :func:`scipy.signal.welch`
   ``H1 = gfx / gff`` (one input) is ``X / F`` with the ``exp(+j omega t)`` convention of
   :mod:`modalid.frf`.
 
-The FFTs of all channels of a segment are computed together and only the spectra needed for
-FRF estimation are accumulated: input-input ``gff``, input-output ``gfx``, output auto
-``gxx`` and, only on request, output-output ``gxx_full``.
+Only the spectra needed for FRF estimation are accumulated: input-input ``gff``,
+input-output ``gfx``, output auto ``gxx`` and, only on request, output-output ``gxx_full``.
 """
 
 from __future__ import annotations
 
-import functools
-import os
-import threading
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, replace
-from itertools import pairwise
+from dataclasses import dataclass, fields, replace
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
+from modalid import _welch
+from modalid._validate import as_complex_array, as_float_array
 from modalid.errors import ChannelError, InputFileError
 from modalid.records import Channel, RecordLike
 
@@ -54,11 +49,7 @@ WindowName = Literal["hann", "rect", "boxcar", "force-exponential"]
 Detrend = Literal["constant", "none"]
 Progress = Callable[[int, int], None]
 
-_CHUNK_SAMPLES = 1 << 18  # samples a worker windows and transforms at once (2 MB in and out)
 _BLOCK_BYTES = 64 << 20  # default size of the blocks read from the record
-_PREFIX = 1024  # samples checked first for a dead (constant) channel
-_OWN_SUMS_COST = 0.67  # allocating, zeroing and adding a worker's sums, per segment's FFTs
-_SIGNIFICANT = 1e-13  # |rfft(window)| below this fraction of its peak is rounding noise
 
 
 @dataclass(frozen=True, slots=True)
@@ -159,15 +150,8 @@ class WelchSettings:
 
         Read-only arrays, computed once per distinct setting.
         """
-        return _windows(self.window, self.nperseg, self.fs, self.decay_rate,
-                        self.force_samples)
-
-    def window_spectra(self) -> tuple[tuple[NDArray[np.complex128], int], ...]:
-        """``(rfft(w), lines)`` of the input and of the output window, computed once per
-        distinct setting: ``lines`` counts the leading lines where ``rfft(w)`` is not
-        rounding noise (2 for Hann, 1 for rect)."""
-        return _window_spectra(self.window, self.nperseg, self.fs, self.decay_rate,
-                               self.force_samples)
+        return _welch.windows(self.window, self.nperseg, self.fs, self.decay_rate,
+                              self.force_samples)
 
     def density_scale(self) -> NDArray[np.float64]:
         """Factor from segment-averaged ``conj(A) B`` to one-sided density, per line.
@@ -195,39 +179,6 @@ class WelchSettings:
             "window_decay_rate": self.decay_rate,
             "force_window_samples": self.force_samples,
         }
-
-
-@functools.lru_cache(maxsize=16)
-def _windows(
-    name: str, n: int, fs: float, decay_rate: float, force_samples: int
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Input and output windows of :meth:`WelchSettings.windows`, read-only."""
-    if name == "force-exponential":
-        exponential = np.exp(-decay_rate * np.arange(n) / fs)
-        force = exponential.copy()
-        force[force_samples:] = 0.0
-    elif name == "hann":
-        force = exponential = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(n) / n)
-    else:  # "rect"
-        force = exponential = np.ones(n)
-    force.setflags(write=False)
-    exponential.setflags(write=False)
-    return force, exponential
-
-
-@functools.lru_cache(maxsize=16)
-def _window_spectra(
-    name: str, n: int, fs: float, decay_rate: float, force_samples: int
-) -> tuple[tuple[NDArray[np.complex128], int], ...]:
-    """:meth:`WelchSettings.window_spectra`, read-only."""
-    out = []
-    for window in _windows(name, n, fs, decay_rate, force_samples):
-        spectrum = np.fft.rfft(window)
-        spectrum.setflags(write=False)
-        magnitude = np.abs(spectrum)
-        lines = int(np.flatnonzero(magnitude > _SIGNIFICANT * magnitude.max())[-1]) + 1
-        out.append((spectrum, lines))
-    return tuple(out)
 
 
 def _default_nperseg(fs: float, n_samples: int) -> int:
@@ -375,6 +326,8 @@ class CrossSpectra:
         How the spectra were computed.
     gxx_full : ndarray of complex, shape (n_out, n_out, n_freq), optional
         Output cross-spectral matrix ``E[conj(X_o) X_p]``, only when requested.
+
+    The arrays are read-only copies of the ones given (finite, of matching shapes).
     """
 
     freq: NDArray[np.float64]
@@ -386,312 +339,47 @@ class CrossSpectra:
     settings: WelchSettings
     gxx_full: NDArray[np.complex128] | None = None
 
+    def __post_init__(self) -> None:
+        freq = as_float_array(self.freq, "freq", ndim=1)
+        n_in, n_out = len(self.inputs), len(self.outputs)
+        arrays = {
+            "freq": freq,
+            "gff": as_complex_array(self.gff, "gff", ndim=3),
+            "gfx": as_complex_array(self.gfx, "gfx", ndim=3),
+            "gxx": as_float_array(self.gxx, "gxx", ndim=2),
+        }
+        shapes = {"gff": (n_in, n_in), "gfx": (n_in, n_out), "gxx": (n_out,)}
+        if self.gxx_full is not None:
+            arrays["gxx_full"] = as_complex_array(self.gxx_full, "gxx_full", ndim=3)
+            shapes["gxx_full"] = (n_out, n_out)
+        for name, leading in shapes.items():
+            if arrays[name].shape != (*leading, freq.size):
+                raise ValueError(f"{name} has shape {arrays[name].shape}, expected "
+                                 f"{(*leading, freq.size)} ({n_in} inputs, {n_out} outputs)")
+        for name, array in arrays.items():
+            object.__setattr__(self, name, array)
+        object.__setattr__(self, "inputs", tuple(self.inputs))
+        object.__setattr__(self, "outputs", tuple(self.outputs))
+
+    @classmethod
+    def _owning(cls, **values: Any) -> CrossSpectra:
+        """An instance holding the given arrays themselves, set read-only, not copies.
+
+        For :func:`cross_spectra` only, whose arrays are buffers of its own that nothing
+        else references: the instance becomes their only owner. Every field is given.
+        """
+        spectra = object.__new__(cls)
+        for field in fields(cls):
+            value = values[field.name]
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+            object.__setattr__(spectra, field.name, value)
+        return spectra
+
     @property
     def n_averages(self) -> int:
         """Number of segments averaged."""
         return self.settings.n_segments
-
-
-def _default_workers() -> int:
-    try:
-        return max(len(os.sched_getaffinity(0)), 1)
-    except AttributeError:  # not on Linux
-        return max(os.cpu_count() or 1, 1)
-
-
-def _as_slice(positions: Sequence[int]) -> slice | NDArray[np.intp]:
-    """A slice when ``positions`` is a contiguous ascending run, else an index array."""
-    first = positions[0]
-    if list(positions) == list(range(first, first + len(positions))):
-        return slice(first, first + len(positions))
-    return np.asarray(positions, dtype=np.intp)
-
-
-def _written_zeros(shape: tuple[int, ...], dtype: type) -> NDArray[Any]:
-    """Zeros written out now, unlike ``np.zeros``.
-
-    ``np.zeros`` gets untouched pages from ``calloc``; a read-modify-write (``acc += x``)
-    first maps the shared zero page, then copies on write, and with worker threads on
-    other CPUs each such copy flushes their TLBs (an inter-processor interrupt, costly on a
-    virtual machine: measured at a third of the run time for 16 outputs x 10 s). Writing
-    the zeros at allocation takes one ordinary page fault per page instead.
-    """
-    return np.full(shape, 0, dtype=dtype)
-
-
-class _Accumulator:
-    """Running sums over segments; tasks touching one accumulator write disjoint rows."""
-
-    def __init__(self, n_in: int, n_out: int, n_freq: int, output_cross: bool) -> None:
-        self.gff = _written_zeros((n_in, n_in, n_freq), np.complex128)
-        self.gff_parts = _written_zeros((n_in, 2 * n_freq), np.float64)  # one input: |F|^2
-        self.gfx = _written_zeros((n_in, n_out, n_freq), np.complex128)
-        # squares of the interleaved real and imaginary parts; pairs are added at the end
-        self.gxx_parts = _written_zeros((n_out, 2 * n_freq), np.float64)
-        self.gxx_full = (
-            _written_zeros((n_out, n_out, n_freq), np.complex128) if output_cross else None
-        )
-
-    def add(self, other: _Accumulator) -> None:
-        self.gff += other.gff
-        self.gff_parts += other.gff_parts
-        self.gfx += other.gfx
-        self.gxx_parts += other.gxx_parts
-        if self.gxx_full is not None and other.gxx_full is not None:
-            self.gxx_full += other.gxx_full
-
-
-Rows = slice | NDArray[np.intp]
-
-
-@dataclass(frozen=True, slots=True)
-class _BlockSegments:
-    """The segments completed by one block: straddling ones first, then a regular run.
-
-    A straddling segment is a list of (piece, offset) with pieces from the carry and the
-    block; the regular run holds ``count - len(straddling)`` segments of ``block`` starting
-    at ``run_start`` every ``step`` samples, as the read-only view ``run`` (n_run, n_rows,
-    nperseg).
-    """
-
-    block: NDArray[np.float64]
-    straddling: list[list[tuple[NDArray[np.float64], int]]]
-    run_start: int
-    count: int
-    run: NDArray[np.float64]
-
-    def sums(self, rows: Rows, j0: int, j1: int, step: int, hops: int) -> NDArray[np.float64]:
-        """Sums of segments ``j0:j1`` over their samples, (j1 - j0, n_rows).
-
-        When the hop divides the segment (``hops = nperseg / step``), each sample is added
-        once: sums over hops, then ``hops`` consecutive hop sums per segment.
-        """
-        block = self.block[rows]
-        out = np.zeros((j1 - j0, block.shape[0]))
-        n_strad = len(self.straddling)
-        for j in range(j0, min(j1, n_strad)):
-            for piece, _ in self.straddling[j]:
-                out[j - j0] += np.add.reduce(piece[rows], axis=1)
-        r0 = max(j0, n_strad)
-        if r0 >= j1:
-            return out
-        n_seg, start = j1 - r0, self.run_start + (r0 - n_strad) * step
-        if hops == 0:
-            np.einsum("srn->sr", self.run[r0 - n_strad : j1 - n_strad, rows], out=out[r0 - j0 :])
-            return out
-        samples = block[:, start:]
-        hop_view = np.lib.stride_tricks.as_strided(
-            samples,
-            shape=(samples.shape[0], n_seg + hops - 1, step),
-            strides=(samples.strides[0], step * samples.strides[1], samples.strides[1]),
-            writeable=False,
-        )
-        hop_sums = np.einsum("rhn->rh", hop_view)  # einsum: twice as fast as add.reduce
-        run_sums = out[r0 - j0 :]
-        for i in range(hops):
-            run_sums += hop_sums[:, i : i + n_seg].T
-        return out
-
-
-class _Segmenter:
-    """Cuts consecutive Welch segments out of a stream of blocks (n_rows, n_block)."""
-
-    def __init__(self, settings: WelchSettings, n_rows: int) -> None:
-        self.n = settings.nperseg
-        self.step = settings.step
-        self.carry = np.empty((n_rows, 0))
-        self.position = 0  # absolute index of the first sample of the next block
-        self.next_start = 0  # absolute index of the next segment's first sample
-
-    def segments(self, block: NDArray[np.float64], limit: int) -> _BlockSegments:
-        """At most ``limit`` segments that end in ``block``; keeps the rest as carry."""
-        n, step, n_block = self.n, self.step, block.shape[1]
-        carried = self.carry.shape[1]
-        end = self.position + n_block
-        straddling: list[list[tuple[NDArray[np.float64], int]]] = []
-        while len(straddling) < limit and self.next_start < self.position:
-            if self.next_start + n > end:
-                break
-            rel = self.next_start - self.position
-            straddling.append([(self.carry[:, carried + rel :], 0), (block[:, : n + rel], -rel)])
-            self.next_start += step
-        run_start = self.next_start - self.position
-        n_run = 0
-        if run_start >= 0 and run_start + n <= n_block:
-            n_run = min((n_block - n - run_start) // step + 1, limit - len(straddling))
-        self.next_start += n_run * step
-        keep = self.next_start - self.position
-        if keep >= n_block:
-            self.carry = np.empty((block.shape[0], 0))
-        elif keep >= 0:
-            # a read-only block (a Record's samples, a read-only memmap) stays valid: keep a
-            # view; a writeable one may be a buffer the reader refills, so copy its tail
-            tail = block[:, keep:]
-            self.carry = tail if not block.flags.writeable else np.array(tail)
-        else:
-            self.carry = np.concatenate([self.carry[:, carried + keep :], block], axis=1)
-        self.position = end
-        start = max(run_start, 0)
-        run = np.lib.stride_tricks.as_strided(
-            block[:, start:],
-            shape=(n_run, block.shape[0], n),
-            strides=(step * block.strides[1], block.strides[0], block.strides[1]),
-            writeable=False,
-        )
-        return _BlockSegments(block, straddling, start, len(straddling) + n_run, run)
-
-
-class _Plan:
-    """Windows, buffer sizes and kernels turning segments into running sums."""
-
-    def __init__(
-        self,
-        settings: WelchSettings,
-        n_rows: int,
-        in_pos: list[int],
-        out_pos: list[int],
-        output_cross: bool,
-        block_samples: int,
-    ) -> None:
-        n = settings.nperseg
-        self.n, self.step, self.n_freq = n, settings.step, n // 2 + 1
-        self.in_rows: list[Rows] = [slice(p, p + 1) for p in in_pos]
-        self.n_in, self.n_out = len(in_pos), len(out_pos)
-        self.out_rows = _as_slice(out_pos)
-        self.output_cross = output_cross
-        w_in, w_out = settings.windows()
-        self.w_in, self.w_out = w_in, w_out
-        self.detrend = settings.detrend == "constant"
-        # rfft((x - m) w) = rfft(x w) - m rfft(w): the means are removed in the frequency
-        # domain, on the lines where rfft(w) is not rounding noise
-        (self.w_in_f, self.k_in), (self.w_out_f, self.k_out) = settings.window_spectra()
-        most_per_block = (block_samples + n) // settings.step + 1
-        self.sub_batch = int(np.clip(_CHUNK_SAMPLES // (2 * n), 1, most_per_block))
-        self.hops = n // self.step if n % self.step == 0 else 0  # hops per segment
-        self.chunk_width = (
-            self.n_out
-            if output_cross  # the output-output matrix needs all outputs at once
-            else int(np.clip(_CHUNK_SAMPLES // (self.sub_batch * n), 1, self.n_out))
-        )
-
-    def new_accumulator(self) -> _Accumulator:
-        return _Accumulator(self.n_in, self.n_out, self.n_freq, self.output_cross)
-
-    def output_chunks(self, start: int, stop: int) -> list[tuple[Rows, slice]]:
-        """Row chunks of outputs ``start:stop``: (rows in the block, columns of the sums)."""
-        size = self.chunk_width
-        chunks: list[tuple[Rows, slice]] = []
-        for first in range(start, stop, size):
-            last = min(first + size, stop)
-            if isinstance(self.out_rows, slice):
-                rows: Rows = slice(self.out_rows.start + first, self.out_rows.start + last)
-            else:
-                rows = self.out_rows[first:last]
-            chunks.append((rows, slice(first, last)))
-        return chunks
-
-    def new_scratch(self) -> _Scratch:
-        return _Scratch(self)
-
-    def _windowed(
-        self,
-        segs: _BlockSegments,
-        rows: Rows,
-        j0: int,
-        j1: int,
-        window: NDArray[np.float64],
-        scratch: _Scratch,
-        out: NDArray[np.complex128],
-    ) -> None:
-        """rfft of the windowed segments ``j0:j1`` of ``rows`` into ``out``."""
-        buf = scratch.samples[: j1 - j0, : out.shape[1]]
-        n_strad = len(segs.straddling)
-        for j in range(j0, min(j1, n_strad)):
-            for piece, offset in segs.straddling[j]:
-                part = piece[rows]
-                stop = offset + part.shape[1]
-                np.multiply(part, window[offset:stop], out=buf[j - j0, :, offset:stop])
-        r0 = max(j0, n_strad)
-        if r0 < j1:
-            np.multiply(segs.run[r0 - n_strad : j1 - n_strad, rows], window,
-                        out=buf[r0 - j0 :])
-        np.fft.rfft(buf, axis=-1, out=out)
-
-    def _demean(
-        self,
-        spectra: NDArray[np.complex128],
-        sums: NDArray[np.float64],
-        window_spectrum: NDArray[np.complex128],
-        lines: int,
-    ) -> None:
-        """``rfft((x - m) w) = rfft(x w) - m rfft(w)`` on the lines where rfft(w) is not 0."""
-        spectra[:, :, :lines] -= (sums / self.n)[:, :, np.newaxis] * window_spectrum[:lines]
-
-    def process(
-        self,
-        segs: _BlockSegments,
-        j0: int,
-        j1: int,
-        outputs: tuple[int, int],
-        acc: _Accumulator,
-        with_inputs: bool,
-        scratch: _Scratch,
-    ) -> None:
-        """Add the spectra of segments ``j0:j1`` of ``segs`` for outputs ``lo:hi``."""
-        chunks = self.output_chunks(*outputs)
-        for p in range(j0, j1, self.sub_batch):
-            q = min(p + self.sub_batch, j1)
-            spec_in = scratch.spec_in[: q - p]
-            for i, rows in enumerate(self.in_rows):
-                self._windowed(segs, rows, p, q, self.w_in, scratch, spec_in[:, i : i + 1])
-                if self.detrend:
-                    sums = segs.sums(rows, p, q, self.step, self.hops)
-                    self._demean(spec_in[:, i : i + 1], sums, self.w_in_f, self.k_in)
-            if with_inputs and self.n_in == 1:  # |F|^2 in real arithmetic: 2x faster
-                parts_in = spec_in.view(np.float64)
-                acc.gff_parts += np.einsum("sik,sik->ik", parts_in, parts_in,
-                                           out=scratch.gff_parts)
-            elif with_inputs:
-                acc.gff += np.einsum("sif,sjf->ijf", np.conj(spec_in), spec_in,
-                                     out=scratch.gff)
-            conj_in = np.conjugate(spec_in, out=spec_in)
-            for rows, cols in chunks:
-                width = cols.stop - cols.start
-                spec = scratch.spec[: q - p, :width]
-                if self.detrend:  # sums first: the samples are then in cache for the window
-                    sums = segs.sums(rows, p, q, self.step, self.hops)
-                self._windowed(segs, rows, p, q, self.w_out, scratch, spec)
-                if self.detrend:
-                    self._demean(spec, sums, self.w_out_f, self.k_out)
-                # conj(F) X segment by segment: numpy's complex multiply and add are SIMD
-                # loops, about 1.7x faster than einsum's complex sum of products
-                product = scratch.gfx[0, :width]
-                for i in range(self.n_in):
-                    gfx = acc.gfx[i, cols]
-                    for s in range(q - p):
-                        np.multiply(conj_in[s, i], spec[s], out=product)
-                        np.add(gfx, product, out=gfx)
-                parts = spec.view(np.float64)
-                gxx = acc.gxx_parts[cols]
-                power = np.einsum("sok,sok->ok", parts, parts, out=scratch.gxx[:width])
-                np.add(gxx, power, out=gxx)
-                if acc.gxx_full is not None:
-                    acc.gxx_full += np.einsum("sof,spf->opf", np.conj(spec), spec)
-
-
-class _Scratch:
-    """Work buffers of one worker, allocated once (no page faults in the inner loop)."""
-
-    def __init__(self, plan: _Plan) -> None:
-        s, n, n_freq = plan.sub_batch, plan.n, plan.n_freq
-        width = max(plan.chunk_width, 1)
-        self.samples = np.empty((s, width, n))
-        self.spec = np.empty((s, width, n_freq), dtype=np.complex128)
-        self.spec_in = np.empty((s, plan.n_in, n_freq), dtype=np.complex128)
-        self.gff = np.empty((plan.n_in, plan.n_in, n_freq), dtype=np.complex128)
-        self.gff_parts = np.empty((plan.n_in, 2 * n_freq))
-        self.gfx = np.empty((plan.n_in, width, n_freq), dtype=np.complex128)
-        self.gxx = np.empty((width, 2 * n_freq))
 
 
 def cross_spectra(
@@ -729,10 +417,10 @@ def cross_spectra(
         least one segment.
     workers : int, optional
         Threads computing FFTs and sums; default: the CPUs available to the process.
-        Each thread keeps its own sums, added in a fixed order at the end, so a result
-        depends on ``workers`` only through rounding.
+        When the segments are split over the threads, each keeps its own sums, added in a
+        fixed order at the end, so a result depends on ``workers`` only through rounding.
     progress : callable, optional
-        ``progress(done, total)`` in segments, called after each batch of segments.
+        ``progress(done, total)`` in segments, called after each block read.
 
     Returns
     -------
@@ -771,202 +459,32 @@ def cross_spectra(
     )
     used = sorted(set(in_rows) | set(out_rows))
     position = {row: i for i, row in enumerate(used)}
-    row_select = _as_slice(used)
-    in_pos = [position[r] for r in in_rows]
-    out_pos = [position[r] for r in out_rows]
-    n_workers = _default_workers() if workers is None else int(workers)
+    n_workers = _welch.default_workers() if workers is None else int(workers)
     if n_workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers!r}")
     if block_samples is None:
         block_samples = max(settings.nperseg, _BLOCK_BYTES // (8 * len(names)))
     if block_samples < 1:
         raise ValueError(f"block_samples must be >= 1, got {block_samples!r}")
-    plan = _Plan(settings, len(used), in_pos, out_pos, output_cross, int(block_samples))
-    total, alive = _run(
-        record, settings, plan, row_select, len(used), n_workers, int(block_samples), progress
-    )
-    channels = {name: ch for name, ch in zip(names, record.channels, strict=True)}
+    plan = _welch.Plan.of(settings, [position[r] for r in in_rows],
+                          [position[r] for r in out_rows], output_cross)
+    sums, alive = _welch.stream(record, settings, plan, _welch.as_rows(used), len(used),
+                                n_workers, int(block_samples), progress, path)
     for pos in np.flatnonzero(~alive):
-        name = names[used[pos]]
-        raise ChannelError(name, "is constant (dead channel): no signal to analyse", path)
-    return _finish(
-        total,
-        settings,
-        tuple(channels[name] for name in inputs),
-        tuple(channels[name] for name in outputs),
-        path,
-    )
-
-
-def _run(
-    record: RecordLike,
-    settings: WelchSettings,
-    plan: _Plan,
-    row_select: Rows,
-    n_rows: int,
-    n_workers: int,
-    block_samples: int,
-    progress: Progress | None,
-) -> tuple[_Accumulator, NDArray[np.bool_]]:
-    """Stream the record through the plan block by block.
-
-    Each block's work is split over the workers either by segments (one accumulator per
-    worker) or by output rows (disjoint rows of one accumulator; every worker transforms
-    the inputs), whichever wastes less: uneven segment counts or repeated input FFTs. All
-    work on a block ends before the next block is requested, so a ``blocks`` generator may
-    reuse its buffer.
-
-    Returns the summed accumulator and which rows varied (are not dead).
-    """
-    total = settings.n_segments
-    work = _Workspace(plan, n_workers)
-    segmenter = _Segmenter(settings, n_rows)
-    first: NDArray[np.float64] | None = None
-    alive = np.zeros(n_rows, dtype=bool)
-    done = 0
-    # the calling thread runs one task of each block itself: one thread fewer to start
-    executor = ThreadPoolExecutor(max_workers=n_workers - 1) if n_workers > 1 else None
-    try:
-        for raw in record.blocks(block_samples):
-            block = np.asarray(raw, dtype=np.float64)[row_select]
-            if first is None:
-                first = block[:, :1].copy()
-            if not alive.all():  # a short prefix settles most channels at once
-                alive |= np.any(block[:, :_PREFIX] != first, axis=1)
-                for row in np.flatnonzero(~alive):
-                    alive[row] = bool(np.any(block[row] != first[row]))
-            segs = segmenter.segments(block, total - done)
-            if segs.count:
-                tasks = _tasks(plan, segs.count, n_workers)
-                if executor is None or len(tasks) == 1:
-                    for task in tasks:
-                        work.run(segs, *task)
-                else:
-                    futures = [executor.submit(work.run, segs, *task) for task in tasks[1:]]
-                    work.run(segs, *tasks[0])
-                    for future in futures:
-                        future.result()
-                done += segs.count
-                if progress is not None:
-                    progress(done, total)
-            if done == total:
-                break
-    finally:
-        if executor is not None:
-            executor.shutdown(wait=True, cancel_futures=True)
-    if done < total:
-        raise InputFileError(
-            _path_of(record) or "<record>",
-            f"its blocks held fewer samples than n_samples = {record.n_samples}",
-        )
-    first_acc, *others = [acc for acc in work.accumulators if acc is not None]
-    for other in others:
-        first_acc.add(other)
-    return first_acc, alive
-
-
-class _Workspace:
-    """Accumulators (one per slot) and scratch buffers (one per worker) of a run.
-
-    Each is allocated by the first task that uses it, in that task's worker thread, so
-    that the first-touch page faults of the buffers are taken in parallel, and a slot no
-    task uses costs nothing. A block's tasks use distinct workers, so a scratch buffer is
-    never shared; they share an accumulator slot when the block is split by outputs
-    (disjoint rows of it), so its allocation is guarded by the slot's lock.
-    """
-
-    def __init__(self, plan: _Plan, n_workers: int) -> None:
-        self.plan = plan
-        self.accumulators: list[_Accumulator | None] = [None] * n_workers
-        self.scratch: list[_Scratch | None] = [None] * n_workers
-        self._locks = [threading.Lock() for _ in range(n_workers)]
-
-    def run(
-        self,
-        segs: _BlockSegments,
-        j0: int,
-        j1: int,
-        outputs: tuple[int, int],
-        slot: int,
-        with_inputs: bool,
-        worker: int,
-    ) -> None:
-        """One task of :func:`_tasks`: segments ``j0:j1`` of outputs ``lo:hi``."""
-        with self._locks[slot]:
-            acc = self.accumulators[slot]
-            if acc is None:
-                acc = self.accumulators[slot] = self.plan.new_accumulator()
-        scratch = self.scratch[worker]
-        if scratch is None:
-            scratch = self.scratch[worker] = self.plan.new_scratch()
-        self.plan.process(segs, j0, j1, outputs, acc, with_inputs, scratch)
-
-
-def _tasks(
-    plan: _Plan, n_segments: int, n_workers: int
-) -> list[tuple[int, int, tuple[int, int], int, bool, int]]:
-    """Work items of a block: segments, outputs lo:hi, accumulator, add gff?, scratch."""
-    # extra work of each split, as a fraction of the block's work: splitting by segments
-    # leaves workers idle when the count does not divide evenly and gives every worker its
-    # own sums (first-touch page faults, then a final add: about 2/3 of the FFT time of one
-    # line, per line of sums); splitting by outputs repeats the input FFTs in every worker
-    uneven = -(-n_segments // n_workers) * n_workers / n_segments - 1.0
-    own_sums = _OWN_SUMS_COST * (n_workers - 1) / n_segments
-    repeated = plan.n_in * (n_workers - 1) / (plan.n_in + plan.n_out)
-    by_rows = (
-        plan.n_out >= n_workers and not plan.output_cross and repeated < uneven + own_sums
-    )
-    if by_rows:
-        bounds = np.linspace(0, plan.n_out, n_workers + 1).round().astype(int)
-        return [
-            (0, n_segments, (int(a), int(b)), 0, w == 0, w)
-            for w, (a, b) in enumerate(pairwise(bounds))
-        ]
-    bounds = np.linspace(0, n_segments, min(n_workers, n_segments) + 1).round().astype(int)
-    return [
-        (int(a), int(b), (0, plan.n_out), w, True, w)
-        for w, (a, b) in enumerate(pairwise(bounds))
-    ]
-
-
-def _finish(
-    total: _Accumulator,
-    settings: WelchSettings,
-    inputs: tuple[Channel, ...],
-    outputs: tuple[Channel, ...],
-    path: str | None,
-) -> CrossSpectra:
-    """Scale the sums to one-sided densities and check them for NaN / inf."""
-    scale = settings.density_scale() / settings.n_segments
-    total.gff[np.arange(total.gff.shape[0]), np.arange(total.gff.shape[0])] += (
-        total.gff_parts[:, 0::2] + total.gff_parts[:, 1::2]
-    )
-    gff = np.multiply(total.gff, scale, out=total.gff)  # the sums are ours: scale in place
-    gfx = np.multiply(total.gfx, scale, out=total.gfx)
-    gxx = np.add(total.gxx_parts[:, 0::2], total.gxx_parts[:, 1::2])
-    gxx *= scale
-    gxx_full = (
-        None if total.gxx_full is None
-        else np.multiply(total.gxx_full, scale, out=total.gxx_full)
-    )
-    finite_in = np.isfinite(np.einsum("iif->if", gff)).all(axis=1)
-    finite_out = np.isfinite(gxx).all(axis=1)
-    for channel, finite in zip(inputs + outputs, [*finite_in, *finite_out], strict=True):
-        if not finite:
+        raise ChannelError(names[used[pos]], "is constant (dead channel): no signal to analyse",
+                           path)
+    gff, gfx, gxx, gxx_full = _welch.densities(sums, settings)
+    channels = dict(zip(names, record.channels, strict=True))
+    in_channels = tuple(channels[name] for name in inputs)
+    out_channels = tuple(channels[name] for name in outputs)
+    finite = [*np.isfinite(np.einsum("iif->if", gff)).all(axis=1),
+              *np.isfinite(gxx).all(axis=1)]
+    for channel, ok in zip(in_channels + out_channels, finite, strict=True):
+        if not ok:
             raise ChannelError(channel.name, "holds NaN / inf samples", path)
-    for array in (gff, gfx, gxx, gxx_full):
-        if array is not None:
-            array.setflags(write=False)
-    return CrossSpectra(
-        freq=settings.freq,
-        gff=gff,
-        gfx=gfx,
-        gxx=gxx,
-        inputs=inputs,
-        outputs=outputs,
-        settings=settings,
-        gxx_full=gxx_full,
-    )
+    return CrossSpectra._owning(freq=settings.freq, gff=gff, gfx=gfx, gxx=gxx,
+                                inputs=in_channels, outputs=out_channels, settings=settings,
+                                gxx_full=gxx_full)
 
 
 def _path_of(record: RecordLike) -> str | None:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
+from modalid._welch import reference_cross_spectra
 from modalid.errors import ChannelError, InputFileError
 from modalid.records import Channel, Record, Source
 from modalid.spectral import (
@@ -264,27 +265,49 @@ def test_average_spectra_weights_by_segment_count(signals):
         average_spectra([long, other])
 
 
-def test_workers_sharing_one_accumulator_lose_nothing(signals, monkeypatch):
-    """Split by outputs, two workers add into one accumulator; both reach it first at once
-    (its allocation is made slow here), and still every output's sums are kept."""
-    import time
-
-    from modalid import spectral
-
+@pytest.mark.parametrize("workers", [2, 3])
+def test_split_by_outputs_does_not_depend_on_workers(signals, workers):
+    """One input, at least one output per worker: the outputs are split over the workers,
+    each output summed over the same segments in the same order, so the result is the
+    one-worker result to the bit."""
     record = _record(signals)
     names = (["f0"], ["a0", "a1", "a2"])
     expected = cross_spectra(record, *names, nperseg=256, workers=1)
-    make = spectral._Plan.new_accumulator
-
-    def slow(plan):
-        time.sleep(0.05)  # both workers are now past any unguarded "is it allocated?" test
-        return make(plan)
-
-    monkeypatch.setattr(spectral._Plan, "new_accumulator", slow)
-    monkeypatch.setattr(spectral, "_OWN_SUMS_COST", 1e6)  # always split by outputs
-    actual = cross_spectra(record, *names, nperseg=256, workers=2)
+    actual = cross_spectra(record, *names, nperseg=256, workers=workers)
     for name in ("gff", "gfx", "gxx"):
-        assert _close(getattr(actual, name), getattr(expected, name), rtol=1e-12), name
+        np.testing.assert_array_equal(getattr(actual, name), getattr(expected, name))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "inputs", "outputs"),
+    [
+        ({"nperseg": 256}, ["f0"], ["a0", "a1", "a2"]),
+        ({"nperseg": 255, "overlap": 0.3}, ["f0"], ["a2", "a0"]),  # odd, hop not dividing
+        ({"nperseg": 300, "window": "rect", "detrend": "none"}, ["f0"], ["a1"]),
+        ({"nperseg": 256, "window": "force-exponential"}, ["f0"], ["a0", "a1", "a2"]),
+        ({"nperseg": 128, "n_averages": 50}, ["f0"], ["a0", "a1"]),
+        ({"nperseg": 256, "output_cross": True}, ["a1", "f0"], ["a2", "a0"]),  # 2 inputs
+    ],
+)
+@pytest.mark.parametrize(("block_samples", "workers"), [(None, 1), (None, 2), (777, 2), (7, 3)])
+def test_engine_equals_the_one_shot_reference(signals, kwargs, inputs, outputs, block_samples,
+                                              workers):
+    """The blockwise, tiled, threaded engine against the plain one-shot Welch estimate
+    (every segment at once): the same sums in another grouping, so rounding only (1e-16 of
+    the largest value; bound 1e-12), on every line and every matrix."""
+    samples = signals.copy()
+    samples[1] = signals[0] + 0.1 * signals[1]  # a1 correlated with f0: a non-trivial gff
+    record = _record(samples)
+    spectra = cross_spectra(record, inputs, outputs, block_samples=block_samples,
+                            workers=workers, **kwargs)
+    names = [ch.name for ch in record.channels]
+    want = reference_cross_spectra(samples, spectra.settings,
+                                   [names.index(n) for n in inputs],
+                                   [names.index(n) for n in outputs])
+    for name in ("gff", "gfx", "gxx"):
+        assert _close(getattr(spectra, name), want[name], rtol=1e-12), name
+    if kwargs.get("output_cross"):
+        assert _close(spectra.gxx_full, want["gxx_full"], rtol=1e-12)
 
 
 @pytest.mark.parametrize("n", [2, 3, 8, 1001, 16384])
