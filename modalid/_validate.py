@@ -8,32 +8,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 
-def _read_only_copy(value: Any, dtype: type) -> NDArray[Any]:
-    """``value`` itself if it is a read-only array of ``dtype`` over read-only memory it or
-    its base array owns, else a copy.
-
-    Such an array can only change if the owner of its memory is set writeable again on
-    purpose; so results handed over that way (as estimators do) are not copied again.
-    """
-    if not isinstance(value, np.ndarray) or value.dtype != dtype or value.flags.writeable:
-        return np.array(value, dtype=dtype)
-    owner = value
-    while isinstance(owner.base, np.ndarray):
-        owner = owner.base
-        if owner.flags.writeable:
-            return np.array(value, dtype=dtype)
-    return value if owner.flags.owndata else np.array(value, dtype=dtype)
-
-
 def as_float_array(value: Any, name: str, *, ndim: int | None = None) -> NDArray[np.float64]:
-    """``value`` as a finite float64 array, read-only: a copy unless it is one already.
+    """A read-only copy of ``value`` as a finite float64 array.
 
     Raises
     ------
     ValueError
         If the array has the wrong dimension or holds NaN / inf.
     """
-    array = _read_only_copy(value, np.float64)
+    array = np.array(value, dtype=np.float64)
     if ndim is not None and array.ndim != ndim:
         raise ValueError(f"{name} must be {ndim}-D, got shape {array.shape}")
     if not np.all(np.isfinite(array)):
@@ -43,8 +26,14 @@ def as_float_array(value: Any, name: str, *, ndim: int | None = None) -> NDArray
 
 
 def as_complex_array(value: Any, name: str, *, ndim: int | None = None) -> NDArray[np.complex128]:
-    """``value`` as a finite complex128 array, read-only: a copy unless it is one already."""
-    array = _read_only_copy(value, np.complex128)
+    """A read-only copy of ``value`` as a finite complex128 array.
+
+    Raises
+    ------
+    ValueError
+        If the array has the wrong dimension or holds NaN / inf.
+    """
+    array = np.array(value, dtype=np.complex128)
     if ndim is not None and array.ndim != ndim:
         raise ValueError(f"{name} must be {ndim}-D, got shape {array.shape}")
     if not np.all(np.isfinite(array)):

@@ -149,8 +149,8 @@ def estimate_frf(
         workers=workers,
         progress=progress,
     )
-    parent = getattr(record, "source", None)
-    return _frf(spectra, estimator, quantity, parent, reuse_spectra=True)
+    return frf_from_spectra(spectra, estimator=estimator, quantity=quantity,
+                            parent=getattr(record, "source", None))
 
 
 def frf_from_spectra(
@@ -178,34 +178,11 @@ def frf_from_spectra(
     -------
     FRF
     """
-    return _frf(spectra, estimator, quantity, parent, reuse_spectra=False)
-
-
-def _frf(
-    spectra: CrossSpectra,
-    estimator: FRFEstimator,
-    quantity: FRFQuantity | str | None,
-    parent: Source | None,
-    *,
-    reuse_spectra: bool,
-) -> FRF:
-    """:func:`frf_from_spectra`; with ``reuse_spectra`` (spectra nobody else holds, as in
-    :func:`estimate_frf`) one-input H1 and coherence overwrite ``gfx`` and ``gxx``."""
     gff, gfx, gxx = spectra.gff, spectra.gfx, spectra.gxx
     n_in = gff.shape[0]
     excited = _excited_lines(gff)
-    if reuse_spectra and estimator == "H1" and n_in == 1:
-        # spectra nobody else holds: the results overwrite gxx, then gfx (no fresh pages,
-        # which cost about as much as the arithmetic here); coherence first, it reads gfx
-        for array in (gfx, gxx):
-            array.setflags(write=True)
-        coherence = _coherence(gff, gfx, gxx, None, excited, out=gxx)
-        h1 = _h1(gff, gfx, excited, out=gfx.reshape(gfx.shape[1], 1, gfx.shape[2]))
-        for array in (gfx, gxx):
-            array.setflags(write=False)
-    else:
-        h1 = _h1(gff, gfx, excited)
-        coherence = _coherence(gff, gfx, gxx, h1, excited)
+    h1 = _h1(gff, gfx, excited)
+    coherence = _coherence(gff, gfx, gxx, h1, excited)
     if estimator == "H1":
         values = h1
     elif estimator == "H2":
@@ -214,9 +191,6 @@ def _frf(
         values = _hv(gff, gfx, gxx, excited) if n_in > 1 else _hv_siso(gff, gfx, gxx, excited)
     else:
         raise ValueError(f"estimator must be 'H1', 'H2' or 'Hv', got {estimator!r}")
-    for array in (values, coherence):  # ours: handed over to the FRF without a copy
-        if array.flags.writeable:
-            array.setflags(write=False)
     if quantity is None:
         order = spectra.outputs[0].quantity.derivative_order
         quantity = FRFQuantity.from_order(0 if order is None else order)
@@ -252,16 +226,11 @@ def _h1(
     gff: NDArray[np.complex128],
     gfx: NDArray[np.complex128],
     excited: NDArray[np.bool_],
-    *,
-    out: NDArray[np.complex128] | None = None,
 ) -> NDArray[np.complex128]:
-    """H1 (n_out, n_in, n_freq): ``gff H^T = gfx`` per line (``H = gfx / gff`` for one input).
-
-    ``out``: where to write a one-input H1 (it may be ``gfx`` itself, reshaped).
-    """
+    """H1 (n_out, n_in, n_freq): ``gff H^T = gfx`` per line (``H = gfx / gff`` for one input)."""
     n_in, n_out, n_freq = gfx.shape
     if n_in == 1:  # 1/Gff is 0 on an unexcited line: H = 0 there
-        values = np.empty((n_out, 1, n_freq), dtype=np.complex128) if out is None else out
+        values = np.empty((n_out, 1, n_freq), dtype=np.complex128)
         np.multiply(gfx[0], _inverse_input_power(gff, excited), out=values[:, 0])
         return values
     values = np.zeros((n_out, n_in, n_freq), dtype=np.complex128)
@@ -280,8 +249,8 @@ def _inverse_input_power(gff: NDArray[np.complex128], excited: NDArray[np.bool_]
                          ) -> NDArray[np.float64]:
     """``1 / Gff`` of one input, 0 on unexcited lines (so that H and coherence are 0 there).
 
-    Multiplying by it is about 2x faster than dividing a complex array by a real one, which
-    numpy does as a complex division.
+    The one-input H1 and coherence multiply by it: numpy would divide a complex array by a
+    real one as a complex division.
     """
     inverse = np.zeros(gff.shape[-1])
     np.divide(1.0, gff[0, 0].real, out=inverse, where=excited)
@@ -292,48 +261,24 @@ def _coherence(
     gff: NDArray[np.complex128],
     gfx: NDArray[np.complex128],
     gxx: NDArray[np.float64],
-    h1: NDArray[np.complex128] | None,
+    h1: NDArray[np.complex128],
     excited: NDArray[np.bool_],
-    *,
-    out: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float64]:
     """Ordinary / multiple coherence in [0, 1], 0 where the input or output has no power.
 
     ``g^H gff^-1 g / gxx = Re(sum_i conj(gfx_io) H1_oi) / gxx_o`` with ``g = gfx[:, o]``;
-    ``|gfx|^2 / (gff gxx)`` for one input, which needs no ``h1``. ``out`` may be ``gxx``.
+    ``|g|^2 / (gff gxx)`` for one input.
     """
     positive = gxx > 0
-    coherence = np.empty(gxx.shape) if out is None else out
+    coherence = np.zeros(gxx.shape)
     if gff.shape[0] == 1:
-        _one_input_coherence(gfx[0], gxx, _inverse_input_power(gff, excited), positive,
-                             coherence)
+        g = gfx[0]
+        explained = g.real * g.real + g.imag * g.imag
+        explained *= _inverse_input_power(gff, excited)
     else:
         explained = np.real(np.einsum("iof,oif->of", np.conj(gfx), h1))
-        np.divide(explained, gxx, out=coherence, where=positive)
-    coherence[~positive] = 0.0
+    np.divide(explained, gxx, out=coherence, where=positive)
     return np.clip(coherence, 0.0, 1.0, out=coherence)
-
-
-_CHUNK_LINES = 1 << 15  # lines per pass of the one-input coherence: its buffers stay in cache
-
-
-def _one_input_coherence(
-    g: NDArray[np.complex128], gxx: NDArray[np.float64], inverse_gff: NDArray[np.float64],
-    positive: NDArray[np.bool_], out: NDArray[np.float64],
-) -> None:
-    """``|g|^2 / (gff gxx)`` where ``positive``, a few outputs at a time (``out`` may be
-    ``gxx``): measured twice as fast as whole-array passes on 16 outputs x 8193 lines."""
-    n_out, n_freq = g.shape
-    rows = max(1, _CHUNK_LINES // n_freq)
-    buffers = np.empty((2, min(rows, n_out), n_freq))
-    for a in range(0, n_out, rows):
-        b = min(a + rows, n_out)
-        explained, square = buffers[0, : b - a], buffers[1, : b - a]
-        np.multiply(g[a:b].real, g[a:b].real, out=explained)
-        np.multiply(g[a:b].imag, g[a:b].imag, out=square)
-        explained += square
-        explained *= inverse_gff
-        np.divide(explained, gxx[a:b], out=out[a:b], where=positive[a:b])
 
 
 def _h2(

@@ -72,15 +72,20 @@ def test_frf_sdof_phase_convention():
     assert k_dyn == pytest.approx(2 * 0.02 * 1e6, rel=1e-12)  # |F/X| at w_n = 2 zeta k
 
 
-def test_frf_keeps_read_only_memory_and_copies_anything_writable():
-    """An FRF takes values over read-only memory as they are, and copies values that it,
-    or any array it views, could still write."""
+def test_frf_copies_whatever_it_is_given():
+    """An FRF owns read-only copies of its values: not even a read-only array given to it
+    can change them, since its owner may set it writeable again (nor a read-only view of a
+    writeable array, nor a plain one)."""
     freq = np.array([1.0, 2.0, 3.0])
     channels = {"outputs": (Channel("x", Quantity.DISPLACEMENT),),
                 "inputs": (Channel("f", Quantity.FORCE),)}
     owner = np.ones((1, 1, 3), dtype=complex)
     owner.setflags(write=False)
-    assert FRF(freq, owner, FRFQuantity.RECEPTANCE, **channels).values is owner
+    frf = FRF(freq, owner, FRFQuantity.RECEPTANCE, **channels)
+    owner.setflags(write=True)
+    owner[0, 0, 0] = 5.0
+    assert frf.values[0, 0, 0] == 1.0
+    assert not frf.values.flags.writeable and not frf.freq.flags.writeable
     writable = np.ones((1, 3), dtype=complex)
     view = writable.reshape(1, 1, 3)
     view.setflags(write=False)  # read-only view, writable base

@@ -312,10 +312,21 @@ def test_progress_callback(rng):
     assert len(calls) >= 4
 
 
-def test_estimate_equals_spectra_then_frf_and_leaves_no_writable_path(rng):
-    """estimate_frf computes one-input H1 and coherence in its own spectra's buffers: the
-    same values as the public two-step path (which must not touch the spectra it is given),
-    and the FRF's arrays cannot be written through any array behind them."""
+def _owned_read_only(array: np.ndarray, *foreign: np.ndarray) -> bool:
+    """Read-only, no writeable array behind it, and sharing no memory with ``foreign``."""
+    base = array
+    while isinstance(base, np.ndarray):
+        if base.flags.writeable:
+            return False
+        base = base.base
+    return not any(np.shares_memory(array, other) for other in foreign)
+
+
+def test_estimate_equals_spectra_then_frf_and_every_array_is_frozen(rng):
+    """estimate_frf is cross_spectra then frf_from_spectra, to the bit; the public path
+    leaves the spectra it is given untouched, and every array of the spectra and of the FRF
+    is read-only, owned (no writeable array behind it) and not a view of the record's
+    samples or of the spectra's arrays."""
     record = random_record(MODEL, fs=FS, duration=4.0, band=BAND,
                            response_noise=Noise(snr_db=30.0), rng=rng)
     frf = estimate_frf(record, nperseg=1024)
@@ -324,18 +335,30 @@ def test_estimate_equals_spectra_then_frf_and_leaves_no_writable_path(rng):
     two_step = frf_from_spectra(spectra)
     np.testing.assert_array_equal(spectra.gfx, gfx)
     np.testing.assert_array_equal(spectra.gxx, gxx)
-    np.testing.assert_allclose(frf.values, two_step.values, rtol=1e-14, atol=0)
-    np.testing.assert_allclose(frf.coherence, two_step.coherence, rtol=0, atol=1e-14)
-    for array in (frf.values, frf.coherence):
-        while isinstance(array, np.ndarray):
-            assert not array.flags.writeable
-            array = array.base
+    np.testing.assert_array_equal(frf.values, two_step.values)
+    np.testing.assert_array_equal(frf.coherence, two_step.coherence)
+    samples = record.samples
+    for array in (spectra.freq, spectra.gff, spectra.gfx, spectra.gxx):
+        assert _owned_read_only(array, samples)
+    for result in (frf, two_step):
+        for array in (result.freq, result.values, result.coherence):
+            assert _owned_read_only(array, samples, spectra.freq, spectra.gff, spectra.gfx,
+                                    spectra.gxx)
 
 
-def test_one_input_coherence_in_chunks_equals_the_formula(monkeypatch):
-    """|Gfx|^2 / (Gff Gxx), computed a few outputs at a time, equals the whole-array
-    formula (to rounding) when the outputs do not divide into the chunks, with an unexcited
-    line and an output without power both 0, and written over Gxx itself."""
+@pytest.mark.parametrize("estimator", ["H1", "H2", "Hv"])
+def test_every_estimator_with_several_inputs_returns_frozen_arrays(estimator, rng):
+    model = ModalModel(f_n=[800.0, 2000.0], zeta=[0.02, 0.03],
+                       modal_constants=np.array([[[0.4, 0.2], [0.2, 0.1], [0.3, -0.1]],
+                                                 [[0.3, -0.2], [-0.2, 0.5], [0.1, 0.1]]]))
+    record = random_record(model, fs=FS, duration=4.0, rng=rng)
+    frf = estimate_frf(record, estimator=estimator, nperseg=1024)
+    for array in (frf.freq, frf.values, frf.coherence):
+        assert _owned_read_only(array, record.samples)
+
+
+def test_one_input_coherence_equals_the_formula():
+    """|Gfx|^2 / (Gff Gxx) with an unexcited line and an output without power both 0."""
     import modalid.estimate as estimate
 
     rng = np.random.default_rng(5)
@@ -350,9 +373,6 @@ def test_one_input_coherence_in_chunks_equals_the_formula(monkeypatch):
     want[:, 7] = 0.0
     want[3] = 0.0
     excited = estimate._excited_lines(gff)
-    monkeypatch.setattr(estimate, "_CHUNK_LINES", 2 * n_freq)  # chunks of 2, 2 and 1 outputs
-    got = estimate._coherence(gff, gfx, gxx.copy(), None, excited)
+    h1 = estimate._h1(gff, gfx, excited)
+    got = estimate._coherence(gff, gfx, gxx, h1, excited)
     np.testing.assert_allclose(got, want, rtol=1e-13, atol=0)
-    in_place = gxx.copy()
-    assert estimate._coherence(gff, gfx, in_place, None, excited, out=in_place) is in_place
-    np.testing.assert_allclose(in_place, want, rtol=1e-13, atol=0)

@@ -319,3 +319,50 @@ def test_windows_equal_scipys_periodic_windows(n):
         want = scipy.signal.get_window(scipy_name, n)
         np.testing.assert_allclose(w_in, want, rtol=0, atol=1e-15)
         np.testing.assert_allclose(w_out, want, rtol=0, atol=1e-15)
+
+
+def _owned_read_only(array: np.ndarray, *foreign: np.ndarray) -> bool:
+    """Read-only, no writeable array behind it, and sharing no memory with ``foreign``."""
+    base = array
+    while isinstance(base, np.ndarray):
+        if base.flags.writeable:
+            return False
+        base = base.base
+    return not any(np.shares_memory(array, other) for other in foreign)
+
+
+def test_spectra_own_read_only_arrays(signals):
+    """Every array of every CrossSpectra (estimated, built by hand, averaged) is read-only
+    and its own: not a view of the record's samples nor of the arrays it was built from,
+    which stay writeable and unchanged."""
+    from modalid.spectral import CrossSpectra, average_spectra
+
+    record = _record(signals)
+    spectra = cross_spectra(record, ["f0"], ["a0", "a1"], nperseg=256, output_cross=True)
+    arrays = ("freq", "gff", "gfx", "gxx", "gxx_full")
+    for name in arrays:
+        assert _owned_read_only(getattr(spectra, name), record.samples, signals), name
+    given = {name: np.array(getattr(spectra, name)) for name in arrays}
+    built = CrossSpectra(inputs=spectra.inputs, outputs=spectra.outputs,
+                         settings=spectra.settings, **given)
+    mean = average_spectra([spectra, built])
+    for name in arrays:
+        assert given[name].flags.writeable
+        np.testing.assert_array_equal(getattr(built, name), given[name])
+        assert _owned_read_only(getattr(built, name), given[name]), name
+        assert _owned_read_only(getattr(mean, name), given[name], getattr(spectra, name)), name
+
+
+def test_spectra_built_by_hand_are_checked(signals):
+    from modalid.spectral import CrossSpectra
+
+    spectra = cross_spectra(_record(signals), ["f0"], ["a0", "a1"], nperseg=256)
+    fields = {"freq": spectra.freq, "gff": spectra.gff, "gfx": spectra.gfx,
+              "gxx": spectra.gxx, "inputs": spectra.inputs, "outputs": spectra.outputs,
+              "settings": spectra.settings}
+    with pytest.raises(ValueError, match=r"gfx has shape \(1, 1, 129\), expected \(1, 2, 129\)"):
+        CrossSpectra(**{**fields, "gfx": spectra.gfx[:, :1]})
+    gxx = np.array(spectra.gxx)
+    gxx[1, 3] = np.nan
+    with pytest.raises(ValueError, match="gxx holds 1 NaN"):
+        CrossSpectra(**{**fields, "gxx": gxx})
