@@ -149,26 +149,10 @@ def stacked_basis_derivatives(
     With ``v = 1 / d`` (:func:`basis`) and ``g = j omega + zeta omega_n``, the columns are
     ``v`` and ``g v / omega_d``; ``dv = -v^2 dd`` with ``dd/d omega_n = 2 omega_n +
     2 j zeta omega`` and ``dd/d zeta = 2 j omega_n omega``.
-
-    Computed ``_PASS_ELEMENTS`` complex values at a time and written real-stacked: small
-    temporaries come from the allocator's free lists and stay in cache, where whole-band
-    ones take fresh pages (page faults, slow on a virtual machine): measured 2.0 against
-    1.0 ms for 3901 lines x 6 modes.
     """
-    n_freq = omega.size
-    out = np.empty((2 * n_freq, omega_n.size, 2, 2))
-    step = max(1, _PASS_ELEMENTS // max(omega_n.size, 1))
-    chunk = np.empty((min(n_freq, step), omega_n.size, 2, 2), dtype=complex)
-    for first in range(0, n_freq, step):
-        last = min(first + step, n_freq)
-        values = chunk[: last - first]
-        _basis_derivatives_into(omega[first:last], omega_n, zeta, order, values)
-        out[first:last] = values.real
-        out[n_freq + first : n_freq + last] = values.imag
-    return out
-
-
-_PASS_ELEMENTS = 1 << 12  # complex values per temporary of stacked_basis_derivatives (64 kB)
+    values = np.empty((omega.size, omega_n.size, 2, 2), dtype=complex)
+    _basis_derivatives_into(omega, omega_n, zeta, order, values)
+    return np.concatenate([values.real, values.imag], axis=0)
 
 
 def _basis_derivatives_into(

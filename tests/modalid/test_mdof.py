@@ -340,20 +340,15 @@ def test_polynomial_roots_known_truth(k: int, j: int) -> None:
 
 
 @pytest.mark.parametrize("order", [0, 1, 2])
-@pytest.mark.parametrize("lines_per_pass", [None, 8])
-def test_basis_derivatives_match_central_differences(
-    order: int, lines_per_pass: int | None, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_basis_derivatives_match_central_differences(order: int) -> None:
     """d(column)/d(omega_n, zeta) of the modal basis (Re A and Im A columns of each mode),
     real-stacked, equals the central difference of :func:`basis` (truncation error ~h^2:
-    1e-7 relative), also when computed 8 lines at a time (the last pass shorter)."""
+    1e-7 relative)."""
     from modalid.identify import _modal
 
     omega = 2 * np.pi * np.linspace(200.0, 3000.0, 301)
     omega_n = 2 * np.pi * np.array([700.0, 1500.0, 1545.0])
     zeta = np.array([0.02, 0.01, 0.05])
-    if lines_per_pass is not None:
-        monkeypatch.setattr(_modal, "_PASS_ELEMENTS", lines_per_pass * omega_n.size)
     analytic = _modal.stacked_basis_derivatives(omega, omega_n, zeta, order)  # (2f, r, p, c)
     assert analytic.shape == (2 * omega.size, 3, 2, 2)
     for r in range(omega_n.size):
