@@ -13,16 +13,17 @@ densities. The conventions are those stated in :mod:`modalid.spectral`.
 one rfft, one average, memory proportional to the record); the tests hold the engine to it
 and to :func:`scipy.signal.csd`.
 
-Three choices here are made for speed, each worth more than a fifth of an FRF estimate's
-time in ``bench/bench_frf.py``; everything else is the plain computation:
+Three choices here go beyond the plain computation:
 
 * threads: numpy's FFT and ufuncs release the GIL, so the segments (or the outputs) of a
-  block are split over threads;
-* tiles: a thread transforms at most ``TILE_SAMPLES`` samples at once, so that the samples,
-  their spectra and the products stay in the CPU cache;
+  block are split over threads (the FFT pass scales about 1.6-1.8x on two cores);
+* tiles: a thread windows and transforms at most ``TILE_SAMPLES`` samples at once, into
+  buffers reused from tile to tile, so that its working memory (about 4 MB) does not grow
+  with the block size and stays in the CPU cache;
 * the mean of a segment is removed from its spectrum, ``rfft((x - m) w) = rfft(x w) - m
   rfft(w)``, on the few lines where ``rfft(w)`` is not rounding noise, instead of from its
-  samples (one pass over the samples fewer).
+  samples: exact, one pass over the samples fewer, and every other line is the transform
+  of the samples as they are.
 """
 
 from __future__ import annotations
@@ -321,35 +322,16 @@ def stream(
     """
     total, done = settings.n_segments, 0
     segmenter = Segmenter(plan.n, plan.step, n_rows)
-    slots: list[Sums | None] = [None] * n_workers
-    first: NDArray[np.float64] | None = None
-    alive = np.zeros(n_rows, dtype=bool)
+    liveness = _Liveness(n_rows)
+    slots: dict[int, Sums] = {}  # one per worker that sums segments of its own
     executor = ThreadPoolExecutor(max_workers=n_workers) if n_workers > 1 else None
     try:
         for raw in record.blocks(block_samples):
             block = np.asarray(raw, dtype=np.float64)[row_select]
-            if first is None:
-                first = block[:, :1].copy()
-            if not alive.all():  # a short prefix settles most channels at once
-                alive |= np.any(block[:, :PREFIX] != first, axis=1)
-                for row in np.flatnonzero(~alive):
-                    alive[row] = bool(np.any(block[row] != first[row]))
+            liveness.update(block)
             for samples, count in segmenter.runs(block, total - done):
-                segments = segment_view(samples, count, plan.n, plan.step)
-                work = tasks(plan, count, n_workers)
-                for task in work:
-                    if slots[task[3]] is None:
-                        slots[task[3]] = plan.new_sums()
-
-                def run(task: Task, segments: Any = segments) -> None:
-                    j0, j1, outputs, slot, with_inputs = task
-                    accumulate(plan, segments, j0, j1, outputs, slots[slot], with_inputs)
-
-                if executor is None or len(work) == 1:
-                    for task in work:
-                        run(task)
-                else:
-                    list(executor.map(run, work))
+                _accumulate_run(plan, segment_view(samples, count, plan.n, plan.step), slots,
+                                n_workers, executor)
                 done += count
             if progress is not None:
                 progress(done, total)
@@ -363,10 +345,45 @@ def stream(
             path or "<record>",
             f"its blocks held fewer samples than n_samples = {record.n_samples}",
         )
-    summed, *others = [sums for sums in slots if sums is not None]
+    summed, *others = [slots[slot] for slot in sorted(slots)]
     for other in others:
         summed.add(other)
-    return summed, alive
+    return summed, liveness.alive
+
+
+def _accumulate_run(plan: Plan, segments: NDArray[np.float64], slots: dict[int, Sums],
+                    n_workers: int, executor: ThreadPoolExecutor | None) -> None:
+    """Accumulate the segments of one run, its tasks (:func:`tasks`) on the executor."""
+    work = tasks(plan, segments.shape[0], n_workers)
+    for task in work:
+        if task[3] not in slots:
+            slots[task[3]] = plan.new_sums()
+
+    def run(task: Task) -> None:
+        j0, j1, outputs, slot, with_inputs = task
+        accumulate(plan, segments, j0, j1, outputs, slots[slot], with_inputs)
+
+    if executor is None or len(work) == 1:
+        for task in work:
+            run(task)
+    else:
+        list(executor.map(run, work))
+
+
+class _Liveness:
+    """Which rows have varied so far: a row that never does is a dead channel."""
+
+    def __init__(self, n_rows: int) -> None:
+        self.first: NDArray[np.float64] | None = None
+        self.alive = np.zeros(n_rows, dtype=bool)
+
+    def update(self, block: NDArray[np.float64]) -> None:
+        if self.first is None:
+            self.first = block[:, :1].copy()
+        if not self.alive.all():  # a short prefix settles most channels at once
+            self.alive |= np.any(block[:, :PREFIX] != self.first, axis=1)
+            for row in np.flatnonzero(~self.alive):
+                self.alive[row] = bool(np.any(block[row] != self.first[row]))
 
 
 def densities(
