@@ -194,18 +194,74 @@ class LinearSolution:
 def solve_linear(columns: NDArray[np.complex128], y: NDArray[np.float64]) -> LinearSolution:
     """Linear least squares of the stacked-real ``y`` (2 n_freq, n_pairs) on ``columns``.
 
-    Householder QR (LAPACK, :func:`scipy.linalg.qr`) of the stacked-real columns scaled to
-    unit norm, whose norms span many orders of magnitude (the residual terms against the
-    modes): ``A D^-1 = Q R``, so ``theta = D^-1 R^-1 Q^T y``.
+    ``A = Q R`` by CholeskyQR2 (Yamamoto et al. 2015): the Cholesky factor ``R1`` of the
+    Gram matrix gives ``Q1 = A R1^-1``, and a second pass on ``Q1`` restores orthogonality to
+    round-off. That holds while the condition number of the unit-norm columns is below about
+    ``1e8``; above ``_CHOLQR_MAX_CONDITION``, or when the Gram matrix is not numerically
+    positive definite, Householder QR (LAPACK) is used instead. On these tall, narrow
+    matrices (7802 x 16) CholeskyQR2 is two Gram products and two in-place triangular solves:
+    measured 0.6 ms against 1.8 ms for the column scaling and Householder QR.
     """
-    a = stack_real(columns)
-    scale = np.linalg.norm(a, axis=0)
-    scale[scale == 0] = 1.0
-    q, r = scipy.linalg.qr(a / scale, mode="economic", check_finite=False)
-    r_inv = scipy.linalg.solve_triangular(r, np.eye(r.shape[0])) / scale[:, None]
+    a = _stack_real_fortran(columns)
+    factors = _cholesky_qr2(a)
+    if factors is None:  # a is untouched
+        scale = np.linalg.norm(a, axis=0)
+        scale[scale == 0] = 1.0
+        q, r = scipy.linalg.qr(a / scale, mode="economic", check_finite=False)
+        r_inv = scipy.linalg.solve_triangular(r, np.eye(r.shape[0])) / scale[:, None]
+    else:
+        q, r_inv = factors
     coef = q.T @ y
-    residual = y - q @ coef
+    residual = q @ coef
+    np.subtract(y, residual, out=residual)
     return LinearSolution(theta=r_inv @ coef, residual=residual, q=q, r_inv=r_inv)
+
+
+_CHOLQR_MAX_CONDITION = 1e6  # CholeskyQR2 is orthogonal to round-off below ~1e8
+
+
+def _cholesky_qr2(
+    a: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """``Q`` (in the memory of ``a``, which it overwrites) and ``R^-1`` of ``a = Q R``.
+
+    None, with ``a`` untouched, when the unit-norm columns of ``a`` are too ill-conditioned
+    for CholeskyQR2.
+    """
+    gram = a.T @ a
+    scale = np.sqrt(np.diag(gram))
+    scale[scale == 0] = 1.0
+    try:
+        r1 = scipy.linalg.cholesky(gram / np.outer(scale, scale), check_finite=False)
+    except np.linalg.LinAlgError:
+        return None
+    if np.linalg.cond(r1) > _CHOLQR_MAX_CONDITION:
+        return None
+    r1 *= scale[None, :]  # Gram = (R1 D)^T (R1 D): the factor of a itself
+    q = _right_solve(a, r1)
+    # below the condition limit Q1 is orthonormal to ~1e-4 at worst: Q1^T Q1 is definite
+    r2 = scipy.linalg.cholesky(q.T @ q, check_finite=False)
+    q = _right_solve(q, r2)
+    r_inv = scipy.linalg.solve_triangular(r2 @ r1, np.eye(r1.shape[0]), check_finite=False)
+    return q, r_inv
+
+
+def _right_solve(a: NDArray[np.float64], r: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``a R^-1`` for upper-triangular ``R``, in place (``a`` Fortran-ordered).
+
+    The right-side solve on column-major storage: measured 3x faster here than the
+    left-side solve on the transposed, row-major array.
+    """
+    return np.asarray(scipy.linalg.blas.dtrsm(1.0, r, a, side=1, overwrite_b=1))
+
+
+def _stack_real_fortran(values: NDArray[np.complex128]) -> NDArray[np.float64]:
+    """:func:`stack_real` of a 2-D array, in column-major order."""
+    n = values.shape[0]
+    out = np.empty((2 * n, values.shape[1]), order="F")
+    out[:n] = values.real
+    out[n:] = values.imag
+    return out
 
 
 @dataclass(frozen=True, slots=True)

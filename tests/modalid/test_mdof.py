@@ -367,9 +367,10 @@ def test_basis_derivatives_match_central_differences(order: int) -> None:
 @pytest.mark.parametrize("gap", [50.0, 1e-6])
 def test_linear_solution_is_an_orthogonal_factorisation(gap: float) -> None:
     """solve_linear on modal columns with a known answer: y = A theta exactly. Two modes
-    50 Hz apart (well conditioned) recover theta to 1e-10; two modes 1e-6 Hz apart
-    (condition ~1e10) still fit y to round-off. In both, Q is orthonormal and A R^-1 = Q to
-    round-off (the backward error of A, column by column, carried through R^-1)."""
+    50 Hz apart (well conditioned: CholeskyQR2) recover theta to 1e-10; two modes 1e-6 Hz
+    apart (condition ~1e10: Householder fallback) still fit y to round-off. In both, Q is
+    orthonormal and A R^-1 = Q to round-off (the backward error of A, column by column, carried
+    through R^-1)."""
     from modalid.identify import _modal
 
     omega = 2 * np.pi * np.linspace(100.0, 3000.0, 2901)
@@ -381,7 +382,9 @@ def test_linear_solution_is_an_orthogonal_factorisation(gap: float) -> None:
     theta /= np.linalg.norm(a, axis=0)[:, None]
     y = a @ theta
     well_conditioned = gap > 1.0
-    assert (np.linalg.cond(a / np.linalg.norm(a, axis=0)) < 1e6) == well_conditioned
+    assert (_modal._cholesky_qr2(_modal._stack_real_fortran(columns)) is not None) == (
+        well_conditioned
+    )
     sol = _modal.solve_linear(columns, y)
     np.testing.assert_allclose(sol.q.T @ sol.q, np.eye(a.shape[1]), rtol=0, atol=1e-13)
     round_off = np.linalg.norm(a, axis=0) @ np.abs(sol.r_inv) * np.finfo(float).eps
