@@ -2,7 +2,7 @@
 
 Beyond the bare windowed FFT pass, an H1 + coherence estimate accumulates ``conj(F) X`` and
 ``|X|^2`` for every output, line and segment. modalid does it with numpy, in the tiles of
-``modalid.spectral`` (8 segments x 2 outputs x 16384-point segments): per segment a SIMD
+``modalid._welch`` (8 segments x 2 outputs x 16384-point segments): per segment a SIMD
 complex multiply and add for the cross sums, one einsum over the tile for the squares. This
 probe times that against one fused loop compiled by numba that reads each spectrum once, on
 the same tiles, each freshly written by ``numpy.fft.rfft`` as in the estimate, and checks that
@@ -47,7 +47,7 @@ _fused_compiled = None if numba is None else numba.njit(nogil=True, cache=True)(
 
 
 def numpy_accumulate(conj_in, spectra, gfx, gxx_parts, product, power):
-    """modalid's numpy accumulation of one tile (``modalid.spectral._Plan.process``)."""
+    """modalid's numpy accumulation of one tile (``modalid._welch.accumulate``)."""
     for s in range(spectra.shape[0]):
         np.multiply(conj_in[s], spectra[s], out=product)
         np.add(gfx, product, out=gfx)

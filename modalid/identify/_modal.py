@@ -199,8 +199,12 @@ def solve_linear(columns: NDArray[np.complex128], y: NDArray[np.float64]) -> Lin
     round-off. That holds while the condition number of the unit-norm columns is below about
     ``1e8``; above ``_CHOLQR_MAX_CONDITION``, or when the Gram matrix is not numerically
     positive definite, Householder QR (LAPACK) is used instead. On these tall, narrow
-    matrices (7802 x 16) CholeskyQR2 is two Gram products and two in-place triangular solves:
-    measured 0.6 ms against 1.8 ms for the column scaling and Householder QR.
+    matrices CholeskyQR2 is two Gram products and two in-place triangular solves.
+
+    Householder QR alone would do (it costs well under a tenth of a fit), but it moves every
+    fit in its last bits, and the platform study is not robust to that yet: its degenerate
+    mode pairs turn within their eigenspace and the resonance tables change
+    (``bench/README_identify.md``).
     """
     a = _stack_real_fortran(columns)
     factors = _cholesky_qr2(a)
