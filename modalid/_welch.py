@@ -59,8 +59,8 @@ def windows(
     """Read-only input and output windows (n,) of :meth:`WelchSettings.windows`.
 
     The periodic Hann window is written out (it equals ``scipy.signal.get_window("hann",
-    n)`` to 1e-15) so that an estimate does not import :mod:`scipy.signal`, which takes
-    about 0.8 s, more than the whole estimate on the bundled records.
+    n)`` to 1e-15) so that an estimate does not import :mod:`scipy.signal`, whose import
+    takes longer than ``modalid frf`` spends on a bundled record.
     """
     if name == "force-exponential":
         exponential = np.exp(-decay_rate * np.arange(n) / fs)
