@@ -329,11 +329,12 @@ def stream(
         for raw in record.blocks(block_samples):
             block = np.asarray(raw, dtype=np.float64)[row_select]
             liveness.update(block)
+            before = done
             for samples, count in segmenter.runs(block, total - done):
                 _accumulate_run(plan, segment_view(samples, count, plan.n, plan.step), slots,
                                 n_workers, executor)
                 done += count
-            if progress is not None:
+            if progress is not None and done > before:
                 progress(done, total)
             if done == total:
                 break

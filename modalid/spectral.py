@@ -420,7 +420,7 @@ def cross_spectra(
         When the segments are split over the threads, each keeps its own sums, added in a
         fixed order at the end, so a result depends on ``workers`` only through rounding.
     progress : callable, optional
-        ``progress(done, total)`` in segments, called after each block read.
+        ``progress(done, total)`` in segments, called after each block that completes some.
 
     Returns
     -------

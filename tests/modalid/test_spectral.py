@@ -241,9 +241,13 @@ def test_dead_and_non_finite_channels(rng):
         cross_spectra(_record(samples), ["nope"], ["a0"], nperseg=256)
 
 
-def test_progress_reports_segments(signals):
+@pytest.mark.parametrize("block_samples", [5000, 100])
+def test_progress_reports_segments(signals, block_samples):
+    """Progress after each block that completes segments (blocks of 100 samples complete
+    one only every 128 samples): always more done, ending at the total."""
     calls = []
-    spectra = cross_spectra(_record(signals), ["f0"], ["a0"], nperseg=256, block_samples=5000,
+    spectra = cross_spectra(_record(signals), ["f0"], ["a0"], nperseg=256,
+                            block_samples=block_samples,
                             progress=lambda done, total: calls.append((done, total)))
     assert calls[-1] == (spectra.n_averages, spectra.n_averages)
     assert all(b[0] > a[0] for a, b in itertools.pairwise(calls))
