@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
+from modalid._welch import reference_cross_spectra
 from modalid.errors import ChannelError, InputFileError
 from modalid.records import Channel, Record, Source
 from modalid.spectral import (
@@ -240,9 +241,13 @@ def test_dead_and_non_finite_channels(rng):
         cross_spectra(_record(samples), ["nope"], ["a0"], nperseg=256)
 
 
-def test_progress_reports_segments(signals):
+@pytest.mark.parametrize("block_samples", [5000, 100])
+def test_progress_reports_segments(signals, block_samples):
+    """Progress after each block that completes segments (blocks of 100 samples complete
+    one only every 128 samples): always more done, ending at the total."""
     calls = []
-    spectra = cross_spectra(_record(signals), ["f0"], ["a0"], nperseg=256, block_samples=5000,
+    spectra = cross_spectra(_record(signals), ["f0"], ["a0"], nperseg=256,
+                            block_samples=block_samples,
                             progress=lambda done, total: calls.append((done, total)))
     assert calls[-1] == (spectra.n_averages, spectra.n_averages)
     assert all(b[0] > a[0] for a, b in itertools.pairwise(calls))
@@ -264,27 +269,49 @@ def test_average_spectra_weights_by_segment_count(signals):
         average_spectra([long, other])
 
 
-def test_workers_sharing_one_accumulator_lose_nothing(signals, monkeypatch):
-    """Split by outputs, two workers add into one accumulator; both reach it first at once
-    (its allocation is made slow here), and still every output's sums are kept."""
-    import time
-
-    from modalid import spectral
-
+@pytest.mark.parametrize("workers", [2, 3])
+def test_split_by_outputs_does_not_depend_on_workers(signals, workers):
+    """One input, at least one output per worker: the outputs are split over the workers,
+    each output summed over the same segments in the same order, so the result is the
+    one-worker result to the bit."""
     record = _record(signals)
     names = (["f0"], ["a0", "a1", "a2"])
     expected = cross_spectra(record, *names, nperseg=256, workers=1)
-    make = spectral._Plan.new_accumulator
-
-    def slow(plan):
-        time.sleep(0.05)  # both workers are now past any unguarded "is it allocated?" test
-        return make(plan)
-
-    monkeypatch.setattr(spectral._Plan, "new_accumulator", slow)
-    monkeypatch.setattr(spectral, "_OWN_SUMS_COST", 1e6)  # always split by outputs
-    actual = cross_spectra(record, *names, nperseg=256, workers=2)
+    actual = cross_spectra(record, *names, nperseg=256, workers=workers)
     for name in ("gff", "gfx", "gxx"):
-        assert _close(getattr(actual, name), getattr(expected, name), rtol=1e-12), name
+        np.testing.assert_array_equal(getattr(actual, name), getattr(expected, name))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "inputs", "outputs"),
+    [
+        ({"nperseg": 256}, ["f0"], ["a0", "a1", "a2"]),
+        ({"nperseg": 255, "overlap": 0.3}, ["f0"], ["a2", "a0"]),  # odd, hop not dividing
+        ({"nperseg": 300, "window": "rect", "detrend": "none"}, ["f0"], ["a1"]),
+        ({"nperseg": 256, "window": "force-exponential"}, ["f0"], ["a0", "a1", "a2"]),
+        ({"nperseg": 128, "n_averages": 50}, ["f0"], ["a0", "a1"]),
+        ({"nperseg": 256, "output_cross": True}, ["a1", "f0"], ["a2", "a0"]),  # 2 inputs
+    ],
+)
+@pytest.mark.parametrize(("block_samples", "workers"), [(None, 1), (None, 2), (777, 2), (7, 3)])
+def test_engine_equals_the_one_shot_reference(signals, kwargs, inputs, outputs, block_samples,
+                                              workers):
+    """The blockwise, tiled, threaded engine against the plain one-shot Welch estimate
+    (every segment at once): the same sums in another grouping, so rounding only (1e-16 of
+    the largest value; bound 1e-12), on every line and every matrix."""
+    samples = signals.copy()
+    samples[1] = signals[0] + 0.1 * signals[1]  # a1 correlated with f0: a non-trivial gff
+    record = _record(samples)
+    spectra = cross_spectra(record, inputs, outputs, block_samples=block_samples,
+                            workers=workers, **kwargs)
+    names = [ch.name for ch in record.channels]
+    want = reference_cross_spectra(samples, spectra.settings,
+                                   [names.index(n) for n in inputs],
+                                   [names.index(n) for n in outputs])
+    for name in ("gff", "gfx", "gxx"):
+        assert _close(getattr(spectra, name), want[name], rtol=1e-12), name
+    if kwargs.get("output_cross"):
+        assert _close(spectra.gxx_full, want["gxx_full"], rtol=1e-12)
 
 
 @pytest.mark.parametrize("n", [2, 3, 8, 1001, 16384])
@@ -296,3 +323,50 @@ def test_windows_equal_scipys_periodic_windows(n):
         want = scipy.signal.get_window(scipy_name, n)
         np.testing.assert_allclose(w_in, want, rtol=0, atol=1e-15)
         np.testing.assert_allclose(w_out, want, rtol=0, atol=1e-15)
+
+
+def _owned_read_only(array: np.ndarray, *foreign: np.ndarray) -> bool:
+    """Read-only, no writeable array behind it, and sharing no memory with ``foreign``."""
+    base = array
+    while isinstance(base, np.ndarray):
+        if base.flags.writeable:
+            return False
+        base = base.base
+    return not any(np.shares_memory(array, other) for other in foreign)
+
+
+def test_spectra_own_read_only_arrays(signals):
+    """Every array of every CrossSpectra (estimated, built by hand, averaged) is read-only
+    and its own: not a view of the record's samples nor of the arrays it was built from,
+    which stay writeable and unchanged."""
+    from modalid.spectral import CrossSpectra, average_spectra
+
+    record = _record(signals)
+    spectra = cross_spectra(record, ["f0"], ["a0", "a1"], nperseg=256, output_cross=True)
+    arrays = ("freq", "gff", "gfx", "gxx", "gxx_full")
+    for name in arrays:
+        assert _owned_read_only(getattr(spectra, name), record.samples, signals), name
+    given = {name: np.array(getattr(spectra, name)) for name in arrays}
+    built = CrossSpectra(inputs=spectra.inputs, outputs=spectra.outputs,
+                         settings=spectra.settings, **given)
+    mean = average_spectra([spectra, built])
+    for name in arrays:
+        assert given[name].flags.writeable
+        np.testing.assert_array_equal(getattr(built, name), given[name])
+        assert _owned_read_only(getattr(built, name), given[name]), name
+        assert _owned_read_only(getattr(mean, name), given[name], getattr(spectra, name)), name
+
+
+def test_spectra_built_by_hand_are_checked(signals):
+    from modalid.spectral import CrossSpectra
+
+    spectra = cross_spectra(_record(signals), ["f0"], ["a0", "a1"], nperseg=256)
+    fields = {"freq": spectra.freq, "gff": spectra.gff, "gfx": spectra.gfx,
+              "gxx": spectra.gxx, "inputs": spectra.inputs, "outputs": spectra.outputs,
+              "settings": spectra.settings}
+    with pytest.raises(ValueError, match=r"gfx has shape \(1, 1, 129\), expected \(1, 2, 129\)"):
+        CrossSpectra(**{**fields, "gfx": spectra.gfx[:, :1]})
+    gxx = np.array(spectra.gxx)
+    gxx[1, 3] = np.nan
+    with pytest.raises(ValueError, match="gxx holds 1 NaN"):
+        CrossSpectra(**{**fields, "gxx": gxx})
