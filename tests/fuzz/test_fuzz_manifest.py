@@ -110,13 +110,12 @@ def _assert_refused(path: Path, section: str, key: str) -> None:
         assert "manifest.toml" in str(info.value)
         return
     try:
-        manifest = read_manifest(path)
+        (test,) = read_manifest(path).tests
+        message = test.error
     except ManifestError as err:  # a test entry too broken to name (no usable id)
-        assert key in str(err) and "manifest.toml" in str(err)
-        return
-    (test,) = manifest.tests
-    assert test.error is not None, f"{key}: accepted"
-    assert key in test.error and "manifest.toml" in test.error
+        message = str(err)
+    assert message is not None, f"{key}: accepted"
+    assert key in message and "manifest.toml" in message
 
 
 def test_base_manifest_reads(tmp_path):
