@@ -63,6 +63,7 @@ __all__ = [
     "DOF_UNITS",
     "PAPER_CONFIGURATIONS",
     "PAPER_OPERATIONS",
+    "SAMPLING_RTOL",
     "MachiningResponse",
     "PlatformDynamics",
     "ResonanceTable",
@@ -88,6 +89,11 @@ PAPER_OPERATIONS = (("roughing", "up"), ("roughing", "down"), ("finishing", "up"
 
 _COVER = 1.25
 _BUDGET = 1 << 24  # floats per time-history chunk (128 MiB)
+_NEGLIGIBLE = 1e-6  # share of the largest DOF response of its kind below which a DOF is exempt
+
+SAMPLING_RTOL = 0.01
+"""Largest relative under-read of a DOF's peak-to-peak range by the sampled period (a bound,
+:func:`_samples_needed`); the harmonic truncation adds its own, smaller error."""
 
 
 def _label(condition: MillingCondition) -> str:
@@ -315,25 +321,47 @@ def _time_histories(harmonics: NDArray[np.complex128], n_samples: int) -> NDArra
 
 
 def _samples_needed(harmonics: NDArray[np.complex128]) -> NDArray[np.int64]:
-    """Samples per period for each speed (axis 1): a power of two >= 16 per cycle of the
-    strongest harmonic of any cut and DOF there, > 2 per highest harmonic, >= 64."""
+    """Samples per period for each speed (axis 1) that bound the sampled range's error.
+
+    Sampling ``N`` points a period reads each extremum of ``x(t) = Re sum_k X_k exp(j k w t)``
+    within half a sample of it, so the peak-to-peak range is under-read by at most
+    ``max|x''| (T / 2N)^2 <= pi^2 S / N^2`` with ``S = sum_k k^2 |X_k|``. Every Fourier
+    coefficient is at most the range (``|X_k| <= ptp``), so ``N >= pi sqrt(S / (eps max_k |X_k|))``
+    keeps the under-read below ``eps = SAMPLING_RTOL`` of the range, from the highest
+    significant harmonic of every DOF of every cut. A DOF whose largest ``|X_k|`` is below
+    ``_NEGLIGIBLE`` of the largest of its kind (translation, rotation) there is exempt. The
+    result is a power of two, > 2 per highest harmonic and >= 64.
+    """
     n_orders = harmonics.shape[0]
     if n_orders <= 1:
         return np.full(harmonics.shape[1], 8, dtype=np.int64)
-    magnitude = np.abs(harmonics[1:]).reshape(n_orders - 1, harmonics.shape[1], -1)
-    dominant = np.argmax(magnitude, axis=0).max(axis=-1) + 1  # (n,)
-    need = np.maximum(np.maximum(64, 16 * dominant), 2 * n_orders + 2)
+    magnitude = np.abs(harmonics[1:]).reshape(n_orders - 1, harmonics.shape[1], -1, 6)
+    order2 = np.arange(1, n_orders, dtype=np.float64) ** 2
+    curvature = np.tensordot(order2, magnitude, axes=(0, 0))  # S, (n, rest, 6)
+    largest = magnitude.max(axis=0)  # max_k |X_k|
+    kind = np.concatenate([np.repeat(largest[..., :3].max(axis=-1, keepdims=True), 3, -1),
+                           np.repeat(largest[..., 3:].max(axis=-1, keepdims=True), 3, -1)], -1)
+    counted = largest > _NEGLIGIBLE * kind
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(counted, curvature / np.where(counted, largest, 1.0), 0.0)
+    bound = np.pi * np.sqrt(ratio.reshape(harmonics.shape[1], -1).max(axis=-1) / SAMPLING_RTOL)
+    need = np.maximum(np.maximum(64, np.ceil(bound)), 2 * n_orders + 2)
     return (1 << np.ceil(np.log2(need)).astype(np.int64)).astype(np.int64)
 
 
 def _ranges(harmonics: NDArray[np.complex128]) -> NDArray[np.float64]:
-    """Peak-to-peak (n, ...) of the series with harmonics on axis 0, grouped by sampling."""
+    """Peak-to-peak (n, ...) of the series with harmonics on axis 0, grouped by sampling and
+    chunked to ``_BUDGET`` samples."""
     needed = _samples_needed(harmonics)
     out = np.empty(harmonics.shape[1:])
+    per_row = max(1, int(np.prod(harmonics.shape[2:])))
     for n_samples in np.unique(needed):
         rows = np.nonzero(needed == n_samples)[0]
-        history = _time_histories(harmonics[:, rows], int(n_samples))
-        out[rows] = np.ptp(history, axis=-1)
+        step = max(1, _BUDGET // (per_row * int(n_samples)))
+        for start in range(0, rows.size, step):
+            chunk = rows[start:start + step]
+            history = _time_histories(harmonics[:, chunk], int(n_samples))
+            out[chunk] = np.ptp(history, axis=-1)
     return out
 
 

@@ -75,7 +75,7 @@ def test_peak_to_peak_against_dense_evaluation(decoupled):
         t = np.linspace(0, 1 / response.tooth_frequency, 20_001)
         dense = (response.harmonics @ np.exp(2j * np.pi * np.outer(np.arange(n_harm + 1), t)
                                              * response.tooth_frequency)).real
-        # >= 16 samples per cycle of the dominant harmonic: range error <= 1 - cos(pi/16) = 2 %
+        # the sampling bound of _samples_needed: range under-read by <= SAMPLING_RTOL = 1 %
         np.testing.assert_allclose(response.peak_to_peak, np.ptp(dense, axis=1), rtol=0.02,
                                    atol=1e-3 * np.ptp(dense, axis=1).max())
         np.testing.assert_allclose(response.amplitude, response.peak_to_peak / 2)
