@@ -69,6 +69,9 @@ def add_model_arguments(parser: argparse.ArgumentParser, *, single_pose: bool = 
                                  "[deg], as the paper's Table 2")
         parser.add_argument("--mass", type=float, required=True, metavar="KG",
                             help="moving mass, platform plus payload [kg]")
+        parser.add_argument("--allow-near-singular", action="store_true",
+                            help="accept a pose whose pod-length error gain exceeds the "
+                                 "singularity margin (docs/hexvib_singularity.md)")
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--inertia", nargs=3, type=float, metavar=("IXX", "IYY", "IZZ"),
                        help="principal inertia of platform plus payload about the {P} origin "
@@ -146,7 +149,8 @@ def _single_model(args: argparse.Namespace) -> tuple[PlatformModel, ModelInputs]
     _check_mass(args.mass, inputs.geometry)
     pose = Pose.from_mm_deg(*args.pose)
     model = PlatformModel.at_pose(inputs.geometry, pose, inputs.pods[0],
-                                  inputs.inertia_of(args.mass), mass_form=args.mass_form)
+                                  inputs.inertia_of(args.mass), mass_form=args.mass_form,
+                                  allow_near_singular=args.allow_near_singular)
     return model, inputs
 
 

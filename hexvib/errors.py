@@ -8,6 +8,7 @@ __all__ = [
     "HexvibError",
     "HexvibInputError",
     "MillingInputError",
+    "NearSingularPoseError",
     "SingularPoseError",
     "WorkspaceError",
 ]
@@ -50,3 +51,23 @@ class MillingInputError(HexvibError, ValueError):
 
 class HexvibInputError(HexvibError, ValueError):
     """A model input (geometry, inertia, pose array, load) is not usable (names the value)."""
+
+
+class NearSingularPoseError(SingularPoseError):
+    """A pose is near singular: a pod-length error moves the platform more than the
+    documented margin allows (:data:`hexvib.kinematics.NEAR_SINGULAR_GAIN`).
+
+    Parameters
+    ----------
+    message : str
+        What is wrong, naming the pose and the gain.
+    condition_number : float, optional
+        ``cond(J^-1)`` there.
+    gain : float, optional
+        Error gain there [1].
+    """
+
+    def __init__(self, message: str, *, condition_number: float | None = None,
+                 gain: float | None = None):
+        self.gain = gain
+        super().__init__(message, condition_number=condition_number)

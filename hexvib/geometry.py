@@ -35,6 +35,8 @@ Geometry file (TOML or JSON; units are in the key names)::
     stroke_y_mm = [-130.0, 130.0]
     stroke_z_mm = [710.0, 930.0]
     payload_mass_kg = [40.6, 90.6]
+    universal_joint_angle_deg = 45.0   # optional: largest angle of pod to base normal
+    spherical_joint_angle_deg = 45.0   # optional: largest angle of pod to platform normal
 
 Instead of the pair keys, ``[base]`` and ``[platform]`` may give ``joints_mm``: six
 ``[x, y, z]`` rows, row ``i`` belonging to pod ``i + 1``.
@@ -129,6 +131,10 @@ class HexapodGeometry:
         Smallest and largest moving mass, platform plus payload [kg].
     name : str
         Free-text name, recorded in results.
+    universal_joint_limit, spherical_joint_limit : float, optional
+        Largest angle of a pod to the base normal ``z_W`` (universal joints) and to the
+        platform normal ``R z_P`` (spherical joints) [rad], in ``(0, pi]``; poses beyond are
+        outside the workspace (:func:`hexvib.kinematics.joint_angles`). None: no limit.
     """
 
     base_joints: NDArray[np.float64]
@@ -139,8 +145,18 @@ class HexapodGeometry:
     stroke_z: tuple[float, float] = (0.0, np.inf)
     payload_mass_range: tuple[float, float] = (0.0, np.inf)
     name: str = ""
+    universal_joint_limit: float | None = None
+    spherical_joint_limit: float | None = None
 
     def __post_init__(self) -> None:
+        for field_name in ("universal_joint_limit", "spherical_joint_limit"):
+            limit = getattr(self, field_name)
+            if limit is None:
+                continue
+            value = float(limit)
+            if not 0.0 < value <= np.pi:
+                raise HexvibInputError(f"{field_name} must be in (0, pi] rad, got {limit!r}")
+            object.__setattr__(self, field_name, value)
         for field_name in ("base_joints", "platform_joints"):
             joints = np.array(getattr(self, field_name), dtype=np.float64)
             if joints.shape != (6, 3) or not np.all(np.isfinite(joints)):
@@ -245,8 +261,16 @@ class HexapodGeometry:
                 fields["payload_mass_range"] = _limits(
                     limits["payload_mass_kg"], "payload_mass_kg", "kg"
                 )
+            for key, field_name in (("universal_joint_angle_deg", "universal_joint_limit"),
+                                    ("spherical_joint_angle_deg", "spherical_joint_limit")):
+                if key in limits:
+                    angle = float(limits[key])
+                    if not 0.0 < angle <= 180.0:
+                        raise HexvibInputError(f"{key} must be in (0, 180] deg, got {angle!r}")
+                    fields[field_name] = float(np.deg2rad(angle))
             unknown = set(limits) - {"pod_length_mm", "stroke_x_mm", "stroke_y_mm",
-                                     "stroke_z_mm", "payload_mass_kg"}
+                                     "stroke_z_mm", "payload_mass_kg",
+                                     "universal_joint_angle_deg", "spherical_joint_angle_deg"}
             if unknown:
                 raise HexvibInputError(f"unknown key(s) in [limits]: {', '.join(sorted(unknown))}")
             if isinstance(base, tuple) != isinstance(platform, tuple):
@@ -311,6 +335,10 @@ class HexapodGeometry:
                 "stroke_y_mm": [v / _MM for v in self.stroke_y],
                 "stroke_z_mm": [v / _MM for v in self.stroke_z],
                 "payload_mass_kg": list(self.payload_mass_range),
+                **{key: float(np.rad2deg(limit)) for key, limit in (
+                    ("universal_joint_angle_deg", self.universal_joint_limit),
+                    ("spherical_joint_angle_deg", self.spherical_joint_limit))
+                   if limit is not None},
             },
         }
 

@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import MassForm, PlatformInertia
-from hexvib.kinematics import SINGULAR_CONDITION
+from hexvib.kinematics import NEAR_SINGULAR_GAIN, SINGULAR_CONDITION, length_scale
 from hexvib.model import DOFS, PlatformModel
 from hexvib.pose import Pose
 from modalid.podtable import PodTable
@@ -78,6 +78,8 @@ STATUS_CODES = {
     1: "pod length outside the geometry's allowed range",
     2: "pod length outside the pod table's tested range",
     3: "singular pose",
+    4: "near-singular pose (error gain above kinematics.NEAR_SINGULAR_GAIN)",
+    5: "joint angle beyond the geometry's limit",
 }
 """Meaning of :attr:`ModalResult.status`."""
 
@@ -311,6 +313,7 @@ def modal_sweep(
     mass_form: MassForm = "paper",
     extrapolate: bool = False,
     max_condition: float = SINGULAR_CONDITION,
+    max_gain: float | None = NEAR_SINGULAR_GAIN,
 ) -> ModalResult:
     """Undamped modes and modal damping at many poses at once, masking unusable poses.
 
@@ -328,13 +331,18 @@ def modal_sweep(
         A pose is marked singular (status 3) when ``omega_min^2 / omega_max^2`` of ``K~`` is
         below ``1 / max_condition^2`` (the sweep does not form ``cond(J^-1)``, which would
         cost as much as the eigensolver).
+    max_gain : float or None
+        A pose is marked near singular (status 4) when its
+        :func:`~hexvib.kinematics.error_gain` exceeds ``max_gain`` (None: not checked).
 
     Returns
     -------
     ModalResult
         ``zeta_state_space`` is None. Poses whose pods leave ``geometry.pod_length_range``
-        (status 1) or the pod table's range (status 2, unless ``extrapolate``) or that are
-        singular (status 3) hold NaN, and empty labels: they are never dropped.
+        (status 1), whose joints pass the geometry's joint-angle limits (status 5), whose pods
+        leave the pod table's range (status 2, unless ``extrapolate``), that are singular
+        (status 3) or near singular (status 4) hold NaN, and empty labels: they are never
+        dropped.
     """
     platform = geometry.platform_joints
     rotated = bool(np.any(pose.angles != 0.0))
@@ -352,6 +360,13 @@ def modal_sweep(
     low, high = geometry.pod_length_range
     status = np.zeros(pose.shape, dtype=np.int8)
     status[np.any((lengths < low) | (lengths > high), axis=-1)] = 1
+    if geometry.universal_joint_limit is not None:
+        beyond = np.any(vectors[..., 2] < lengths * np.cos(geometry.universal_joint_limit),
+                        axis=-1)
+        status[(status == 0) & beyond] = 5
+    if geometry.spherical_joint_limit is not None:
+        beyond = np.any(directions_p[..., 2] < np.cos(geometry.spherical_joint_limit), axis=-1)
+        status[(status == 0) & beyond] = 5
     table_low, table_high = pods.length_range
     if not extrapolate:
         outside = np.any((lengths < table_low - 1e-12) | (lengths > table_high + 1e-12), axis=-1)
@@ -368,6 +383,12 @@ def modal_sweep(
     omega2, psi = np.linalg.eigh(k_tilde)
     singular = omega2[..., 0] <= omega2[..., -1] / max_condition**2
     status[(status == 0) & singular] = 3
+    if max_gain is not None:
+        # error gain 1 / sigma_min(J~^-1); J^-1 T has the singular values of J^-1, and the
+        # rotation scaling commutes with T = diag(R, R)
+        scaled = j_p * np.array([1.0, 1.0, 1.0, *([1.0 / length_scale(geometry)] * 3)])
+        smallest = np.linalg.eigvalsh(np.swapaxes(scaled, -1, -2) @ scaled)[..., 0]
+        status[(status == 0) & (smallest < 1.0 / max_gain**2)] = 4
 
     phi = m_inv_sqrt @ psi  # mode shapes in {P} axes
     m_phi = m_sqrt @ psi

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import MassForm, PlatformInertia
-from hexvib.kinematics import SINGULAR_CONDITION, inverse_kinematics
+from hexvib.kinematics import NEAR_SINGULAR_GAIN, SINGULAR_CONDITION, inverse_kinematics
 from hexvib.pose import Pose
 from modalid.podtable import PodTable
 
@@ -93,6 +93,7 @@ class PlatformModel:
         mass_form: MassForm = "paper",
         extrapolate: bool = False,
         max_condition: float = SINGULAR_CONDITION,
+        allow_near_singular: bool = False,
     ) -> PlatformModel:
         """Assemble ``M_V``, ``C_V``, ``K_V`` at one pose or a batch of poses.
 
@@ -113,13 +114,19 @@ class PlatformModel:
             Let the pod table extend its end segments beyond its tested lengths.
         max_condition : float
             Largest allowed condition number of ``J^-1``.
+        allow_near_singular : bool
+            Accept a pose whose error gain exceeds
+            :data:`~hexvib.kinematics.NEAR_SINGULAR_GAIN` (``docs/hexvib_singularity.md``).
 
         Raises
         ------
         WorkspaceError
-            A pod is outside ``geometry.pod_length_range`` (names pod, length, pose).
+            A pod is outside ``geometry.pod_length_range`` or a joint beyond its angle limit
+            (names pod, length or angle, pose).
         SingularPoseError
             ``cond(J^-1) > max_condition``.
+        NearSingularPoseError
+            The pose is near singular and not ``allow_near_singular``.
         ExtrapolationError
             A pod length is outside the pod table's tested range and not ``extrapolate``.
 
@@ -132,7 +139,9 @@ class PlatformModel:
         >>> model.stiffness.shape
         (6, 6)
         """
-        kinematics = inverse_kinematics(geometry, pose, max_condition=max_condition)
+        kinematics = inverse_kinematics(
+            geometry, pose, max_condition=max_condition,
+            max_gain=None if allow_near_singular else NEAR_SINGULAR_GAIN)
         lengths = kinematics.pod_lengths
         k_t = np.asarray(pods.k_t_at(lengths, extrapolate=extrapolate), dtype=np.float64)
         c_t = np.asarray(pods.c_t_at(lengths, extrapolate=extrapolate), dtype=np.float64)
