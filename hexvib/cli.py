@@ -26,6 +26,7 @@ import numpy as np
 from modalid_datasets import dataset_path
 
 from hexvib._cli_milling import add_milling_parsers
+from hexvib._cli_update import register_update
 from hexvib.errors import HexvibError, HexvibInputError
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import PlatformInertia
@@ -76,6 +77,9 @@ def add_model_arguments(parser: argparse.ArgumentParser, *, single_pose: bool = 
     group.add_argument("--inertia", nargs=3, type=float, metavar=("IXX", "IYY", "IZZ"),
                        help="principal inertia of platform plus payload about the {P} origin "
                             "[kg m^2], mass centre at the origin")
+    group.add_argument("--inertia-file", type=Path, metavar="FILE",
+                       help="inertia file (JSON, one body per mass, as `hexvib update` writes; "
+                            "docs/hexvib_updating.md)")
     group.add_argument("--payload-shape", choices=("cube", "scaled"), default="cube",
                        help="default inertia: 'cube' = bare platform plus a steel cube on its "
                             "top face (default); 'scaled' = bare platform scaled to the mass")
@@ -125,6 +129,16 @@ def model_inputs(args: argparse.Namespace) -> ModelInputs:
                 f"given principal inertia {principal.tolist()} kg m^2 about the {{P}} origin"))
 
         text = f"--inertia {principal.tolist()} kg m^2"
+    elif args.inertia_file is not None:
+        from hexvib.inertia_file import body_for_mass, read_inertia_file
+
+        bodies, inertia_path = read_inertia_file(args.inertia_file), args.inertia_file
+        files.append(inertia_path)
+
+        def inertia_of(mass: float) -> PlatformInertia:
+            return body_for_mass(bodies, mass, inertia_path)
+
+        text = f"--inertia-file {inertia_path}"
     elif args.payload_shape == "scaled":
         def inertia_of(mass: float) -> PlatformInertia:
             return PlatformInertia.paper_default().scaled_to(mass)
@@ -453,6 +467,7 @@ COMMANDS: list[tuple[str, Callable[[Any], None]]] = [
     ("harmonic", _register_harmonic),
     ("sweep", _register_sweep),
     ("milling", add_milling_parsers),  # registers `milling` and `map`
+    ("update", register_update),
 ]
 """Subcommand registrars, in help order; append ``(name, register)`` to add one."""
 

@@ -8,8 +8,10 @@ __all__ = [
     "HexvibError",
     "HexvibInputError",
     "MillingInputError",
+    "ModeMatchError",
     "NearSingularPoseError",
     "SingularPoseError",
+    "UpdateConvergenceError",
     "WorkspaceError",
 ]
 
@@ -71,3 +73,23 @@ class NearSingularPoseError(SingularPoseError):
                  gain: float | None = None):
         self.gain = gain
         super().__init__(message, condition_number=condition_number)
+
+
+class ModeMatchError(HexvibError, ValueError):
+    """A measured mode cannot be matched to a model mode (names the file, test and mode)."""
+
+
+class UpdateConvergenceError(HexvibError, RuntimeError):
+    """A model update stopped before converging; ``.last`` holds the last iterate.
+
+    Parameters
+    ----------
+    message : str
+        What happened, with the last iterate.
+    last : dict, optional
+        Parameter name -> value at the last iterate [SI].
+    """
+
+    def __init__(self, message: str, *, last: dict[str, float] | None = None):
+        self.last = dict(last or {})
+        super().__init__(message)
