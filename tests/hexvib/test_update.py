@@ -338,3 +338,24 @@ def test_inertia_file_round_trip_and_errors(tmp_path):
         (tmp_path / "b.json").write_text(json.dumps(broken))
         with pytest.raises(InputFileError, match=match):
             read_inertia_file(tmp_path / "b.json")
+
+
+def test_table3_as_a_native_file_through_the_command_line(capsys, tmp_path):
+    measured = table3_measured("analytical [Hz]")
+    payload = {"tests": [
+        {"name": test.name, "pose": test.pose.to_mm_deg().round(9).tolist(), "mass": test.mass,
+         "modes": [{"f_n": m.f_n, "label": m.label} for m in test.modes]}
+        for test in measured.tests], "units": {"f_n": "Hz", "pose": "mm, deg", "mass": "kg"}}
+    path = tmp_path / "table3_analytical.json"
+    path.write_text(json.dumps(payload))
+    out_file = tmp_path / "inertia_table3.json"
+    code, out, err = _run(capsys, "update", "--measured", path, "--output", out_file, "--json")
+    assert code == 0, err
+    fitted = json.loads(out)["parameters"]
+    np.testing.assert_allclose([fitted[n]["value"] for n in ("tilt_inertia@40.6kg",
+                                                             "torsion_inertia@90.6kg")],
+                               [0.6751, 1.2376], rtol=5e-4)
+    assert [b.mass for b in read_inertia_file(out_file)] == [40.6, 90.6]
+    code, out, _ = _run(capsys, "sweep", "--mass", 40.6, 90.6, "--inertia-file", out_file,
+                        "--json")
+    assert code == 0
