@@ -383,12 +383,13 @@ def modal_sweep(
     omega2, psi = np.linalg.eigh(k_tilde)
     singular = omega2[..., 0] <= omega2[..., -1] / max_condition**2
     status[(status == 0) & singular] = 3
-    if max_gain is not None:
-        # error gain 1 / sigma_min(J~^-1); J^-1 T has the singular values of J^-1, and the
-        # rotation scaling commutes with T = diag(R, R)
-        scaled = j_p * np.array([1.0, 1.0, 1.0, *([1.0 / length_scale(geometry)] * 3)])
+    if max_gain is not None and np.any(status == 0):
+        # error gain 1 / sigma_min(J~^-1), at the poses still valid; J^-1 T has the singular
+        # values of J^-1, and the rotation scaling commutes with T = diag(R, R)
+        valid = status == 0
+        scaled = j_p[valid] * np.array([1.0, 1.0, 1.0, *([1.0 / length_scale(geometry)] * 3)])
         smallest = np.linalg.eigvalsh(np.swapaxes(scaled, -1, -2) @ scaled)[..., 0]
-        status[(status == 0) & (smallest < 1.0 / max_gain**2)] = 4
+        status[valid] = np.where(smallest < 1.0 / max_gain**2, 4, 0)
 
     phi = m_inv_sqrt @ psi  # mode shapes in {P} axes
     m_phi = m_sqrt @ psi
