@@ -325,10 +325,11 @@ def _samples_needed(harmonics: NDArray[np.complex128]) -> NDArray[np.int64]:
 
     Sampling ``N`` points a period reads each extremum of ``x(t) = Re sum_k X_k exp(j k w t)``
     within half a sample of it, so the peak-to-peak range is under-read by at most
-    ``max|x''| (T / 2N)^2 <= pi^2 S / N^2`` with ``S = sum_k k^2 |X_k|``. Every Fourier
-    coefficient is at most the range (``|X_k| <= ptp``), so ``N >= pi sqrt(S / (eps max_k |X_k|))``
-    keeps the under-read below ``eps = SAMPLING_RTOL`` of the range, from the highest
-    significant harmonic of every DOF of every cut. A DOF whose largest ``|X_k|`` is below
+    ``max|x''| (T / 2N)^2 <= pi^2 S / N^2`` with ``S = sum_k k^2 |X_k|``. No Fourier
+    coefficient exceeds ``2 / pi`` of the range (``|X_k| <= (2 / pi) ptp``, a square wave's
+    ratio), so ``N >= sqrt(2 pi S / (eps max_k |X_k|))`` keeps the under-read below
+    ``eps = SAMPLING_RTOL`` of the range, from the highest significant harmonic of every DOF
+    of every cut. A DOF whose largest ``|X_k|`` is below
     ``_NEGLIGIBLE`` of the largest of its kind (translation, rotation) there is exempt. The
     result is a power of two, > 2 per highest harmonic and >= 64.
     """
@@ -344,7 +345,8 @@ def _samples_needed(harmonics: NDArray[np.complex128]) -> NDArray[np.int64]:
     counted = largest > _NEGLIGIBLE * kind
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(counted, curvature / np.where(counted, largest, 1.0), 0.0)
-    bound = np.pi * np.sqrt(ratio.reshape(harmonics.shape[1], -1).max(axis=-1) / SAMPLING_RTOL)
+    bound = np.sqrt(2 * np.pi * ratio.reshape(harmonics.shape[1], -1).max(axis=-1)
+                    / SAMPLING_RTOL)
     need = np.maximum(np.maximum(64, np.ceil(bound)), 2 * n_orders + 2)
     return (1 << np.ceil(np.log2(need)).astype(np.int64)).astype(np.int64)
 

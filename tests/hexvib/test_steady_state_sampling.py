@@ -96,3 +96,17 @@ def test_sweep_uses_the_same_bound(dynamics):
             # both are within the bound of the exact range (the sweep may keep more harmonics)
             np.testing.assert_allclose(sweep.peak_to_peak[c, 0, :, s], single.peak_to_peak,
                                        rtol=SAMPLING_RTOL)
+
+
+def test_bound_holds_for_a_square_wave():
+    # the square wave has the largest |X_k| / range (4 / pi / 2 = 2 / pi), the ratio the bound
+    # of _samples_needed assumes; its truncated series, at any phase, keeps the under-read
+    # below SAMPLING_RTOL
+    orders = np.arange(32)
+    for phase in (0.0, 0.3, 1.1):
+        series = np.where(orders % 2 == 1, 4 / (np.pi * np.maximum(orders, 1)), 0.0)
+        harmonics = (series * np.exp(1j * phase * orders)).astype(complex)
+        sampled = _ranges(np.repeat(harmonics[:, None, None], 6, axis=2))[0]
+        exact = dense_range(np.repeat(harmonics[None], 6, axis=0))
+        assert np.all(sampled >= exact * (1 - SAMPLING_RTOL))
+        assert np.all(sampled <= exact * (1 + 1e-12))
