@@ -27,6 +27,7 @@ from modalid_datasets import dataset_path
 
 from hexvib import __version__
 from hexvib._cli_milling import add_milling_parsers
+from hexvib._cli_update import register_update
 from hexvib.errors import HexvibError, HexvibInputError
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import PlatformInertia
@@ -89,12 +90,19 @@ def add_model_arguments(parser: argparse.ArgumentParser, *, single_pose: bool = 
         parser.add_argument("--mass", type=MASS_KG, required=True, metavar="KG",
                             help="moving mass, platform plus payload [kg], within the "
                                  "geometry's payload range (paper: 40.6-90.6 kg)")
+        parser.add_argument("--allow-near-singular", action="store_true",
+                            help="accept a pose whose pod-length error gain exceeds the "
+                                 "singularity margin (docs/hexvib_singularity.md); default: "
+                                 "such a pose is refused")
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--inertia", nargs=3, type=real(low=0.0, low_open=True, unit="kg m^2"),
                        metavar=("IXX", "IYY", "IZZ"),
                        help="principal inertia of platform plus payload about the {P} origin "
                             "[kg m^2], each > 0, mass centre at the origin (default: see "
                             "--payload-shape)")
+    group.add_argument("--inertia-file", type=Path, metavar="FILE",
+                       help="inertia file (JSON, one body per mass, as `hexvib update` writes; "
+                            "docs/hexvib_updating.md)")
     group.add_argument("--payload-shape", choices=("cube", "scaled"), default="cube",
                        help="default inertia: 'cube' = bare platform plus a steel cube on its "
                             "top face (default); 'scaled' = bare platform scaled to the mass")
@@ -164,6 +172,16 @@ def model_inputs(args: argparse.Namespace) -> ModelInputs:
                 f"given principal inertia {principal.tolist()} kg m^2 about the {{P}} origin"))
 
         text = f"--inertia {principal.tolist()} kg m^2"
+    elif args.inertia_file is not None:
+        from hexvib.inertia_file import body_for_mass, read_inertia_file
+
+        bodies, inertia_path = read_inertia_file(args.inertia_file), args.inertia_file
+        files.append(inertia_path)
+
+        def inertia_of(mass: float) -> PlatformInertia:
+            return body_for_mass(bodies, mass, inertia_path)
+
+        text = f"--inertia-file {inertia_path}"
     elif args.payload_shape == "scaled":
         def inertia_of(mass: float) -> PlatformInertia:
             return PlatformInertia.paper_default().scaled_to(mass)
@@ -196,7 +214,8 @@ def _single_model(args: argparse.Namespace) -> tuple[PlatformModel, ModelInputs]
     pose = Pose.from_mm_deg(*args.pose)
     model = PlatformModel.at_pose(inputs.geometry, pose, inputs.pods[0],
                                   inputs.inertia_of(args.mass), mass_form=args.mass_form,
-                                  extrapolate=args.extrapolate)
+                                  extrapolate=args.extrapolate,
+                                  allow_near_singular=args.allow_near_singular)
     return model, inputs
 
 
@@ -544,6 +563,7 @@ COMMANDS: list[tuple[str, Callable[[Any], None]]] = [
     ("harmonic", _register_harmonic),
     ("sweep", _register_sweep),
     ("milling", add_milling_parsers),  # registers `milling` and `map`
+    ("update", register_update),
 ]
 """Subcommand registrars, in help order; append ``(name, register)`` to add one."""
 

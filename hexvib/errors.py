@@ -8,7 +8,10 @@ __all__ = [
     "HexvibError",
     "HexvibInputError",
     "MillingInputError",
+    "ModeMatchError",
+    "NearSingularPoseError",
     "SingularPoseError",
+    "UpdateConvergenceError",
     "WorkspaceError",
 ]
 
@@ -50,3 +53,43 @@ class MillingInputError(HexvibError, ValueError):
 
 class HexvibInputError(HexvibError, ValueError):
     """A model input (geometry, inertia, pose array, load) is not usable (names the value)."""
+
+
+class NearSingularPoseError(SingularPoseError):
+    """A pose is near singular: a pod-length error moves the platform more than the
+    documented margin allows (:data:`hexvib.kinematics.NEAR_SINGULAR_GAIN`).
+
+    Parameters
+    ----------
+    message : str
+        What is wrong, naming the pose and the gain.
+    condition_number : float, optional
+        ``cond(J^-1)`` there.
+    gain : float, optional
+        Error gain there [1].
+    """
+
+    def __init__(self, message: str, *, condition_number: float | None = None,
+                 gain: float | None = None):
+        self.gain = gain
+        super().__init__(message, condition_number=condition_number)
+
+
+class ModeMatchError(HexvibError, ValueError):
+    """A measured mode cannot be matched to a model mode (names the file, test and mode)."""
+
+
+class UpdateConvergenceError(HexvibError, RuntimeError):
+    """A model update stopped before converging; ``.last`` holds the last iterate.
+
+    Parameters
+    ----------
+    message : str
+        What happened, with the last iterate.
+    last : dict, optional
+        Parameter name -> value at the last iterate [SI].
+    """
+
+    def __init__(self, message: str, *, last: dict[str, float] | None = None):
+        self.last = dict(last or {})
+        super().__init__(message)
