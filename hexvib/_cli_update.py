@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from hexvib.errors import HexvibInputError, UpdateConvergenceError
+from modalid._cliargs import integer, real
 
 __all__ = ["register_update"]
 
@@ -77,7 +78,7 @@ def _run_update(args: argparse.Namespace) -> int:
 
 def register_update(subparsers: Any) -> None:
     """Add ``hexvib update`` to the ``hexvib`` subcommands."""
-    from hexvib.cli import add_model_arguments
+    from hexvib.cli import MASS_KG, add_model_arguments
 
     parser = subparsers.add_parser(
         "update", help="fit the platform inertia to measured modes (model updating)",
@@ -89,17 +90,20 @@ def register_update(subparsers: Any) -> None:
     parser.add_argument("--measured", type=Path, required=True, metavar="FILE",
                         help="measured modes JSON (native, `hexvib modes --json` or "
                              "`modalid fit` output)")
-    parser.add_argument("--pose", nargs=6, type=float, metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
-                        help="pose [mm, deg] of tests that give none")
-    parser.add_argument("--mass", type=float, metavar="KG",
-                        help="moving mass [kg] of tests that give none")
+    parser.add_argument("--pose", nargs=6, type=real(),
+                        metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
+                        help="pose [mm, deg] of tests that give none (default: each test's own)")
+    parser.add_argument("--mass", type=MASS_KG, metavar="KG",
+                        help="moving mass [kg] of tests that give none (default: each test's "
+                             "own)")
     parser.add_argument("--fit-centre-height", action="store_true",
                         help="also fit the mass-centre height (needs --mass-form rigid_body)")
-    parser.add_argument("--max-evaluations", type=int, default=200, metavar="N",
-                        help="most model evaluations before the fit gives up (exit 1)")
+    parser.add_argument("--max-evaluations", type=integer(low=1), default=200, metavar="N",
+                        help="most model evaluations before the fit gives up (exit 1; "
+                             "default: 200)")
     parser.add_argument("--allow-near-singular", action="store_true",
                         help="accept near-singular test poses (docs/hexvib_singularity.md)")
     parser.add_argument("--output", type=Path, metavar="FILE.json",
-                        help="write the fitted inertia file")
+                        help="write the fitted inertia file (default: print only)")
     add_model_arguments(parser, single_pose=False)
     parser.set_defaults(func=_run_update)

@@ -378,8 +378,10 @@ def _register_harmonic(subparsers: Any) -> None:
 
 # -- sweep --------------------------------------------------------------------------------
 def _range(values: Sequence[float] | None, default: float, scale: float) -> np.ndarray:
+    """Sweep axis [SI]: ``values`` (low, high, count) or the one point ``default``, both in
+    command-line units and multiplied by ``scale``."""
     if values is None:
-        return np.array([default])
+        return np.array([default]) * scale
     low, high, count = values
     if count < 1 or count != int(count):
         raise HexvibInputError(f"a range needs a whole number of points >= 1, got {count:g}")

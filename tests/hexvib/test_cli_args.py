@@ -5,6 +5,7 @@ shows defaults and units, and --version."""
 import argparse
 import csv
 import errno
+import json
 import os
 import subprocess
 import sys
@@ -210,3 +211,10 @@ def test_no_traceback_from_a_real_process():
                             "2000000000"], env=env, capture_output=True, text=True, check=False)
     assert child.returncode == 2
     assert child.stderr.count("\n") == 1 and "Traceback" not in child.stderr
+
+
+def test_sweep_with_default_axes_computes_the_mid_stroke_pose(capsys):
+    # the default height is mid-stroke (820 mm for the paper's geometry), in mm like --z
+    assert cli.main(["sweep", "--mass", "40.6", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["n_points"] == 1 and summary["n_valid"] == 1

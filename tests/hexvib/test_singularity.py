@@ -230,7 +230,8 @@ def test_cli_sweep_counts_near_singular_poses(capsys):
     code = cli.main(["sweep", "--z", "780", "815", "3", "--rz", "89.5", "90.5", "3",
                      "--mass", "40.6", "--json"])
     out, _ = capsys.readouterr()
-    assert code == 0
+    assert code == 1  # nothing could be computed: said, and not exit 0
+    assert "no grid point could be computed" in json.loads(out)["problems"][0]
     status = json.loads(out)["status"]
     assert status[STATUS_CODES[4]] == 6
     assert status[STATUS_CODES[3]] == 3
