@@ -49,6 +49,17 @@ _STABILITY_STYLE = (
 )
 
 
+_UNEXCITED = {"lw": 0.6, "color": "0.6"}  # FRF lines outside the excited band
+
+
+def _runs(freq: NDArray[np.float64], mask: NDArray[np.bool_]) -> list[tuple[float, float]]:
+    """(first, last) frequency [Hz] of each run of True in ``mask``, widened by half a line."""
+    half = 0.5 * float(freq[1] - freq[0]) if freq.size > 1 else 0.0
+    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
+    return [(float(freq[a]) - half, float(freq[b - 1]) + half)
+            for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
 def _new_figure(figsize: tuple[float, float]) -> Figure:
     from matplotlib.figure import Figure
 
@@ -116,6 +127,7 @@ def plot_frf(
     coherence: bool = True,
     band: tuple[float, float] | None = None,
     markers: ArrayLike | None = None,
+    excited: tuple[float, float] | None = None,
     title: str | None = None,
 ) -> Figure:
     """Magnitude (log), phase and coherence of an FRF against frequency.
@@ -141,6 +153,11 @@ def plot_frf(
         A frequency band [Hz] shaded on every panel, for example the band of a fit.
     markers : array_like, optional
         Frequencies [Hz] marked by vertical lines, for example identified natural frequencies.
+    excited : (float, float), optional
+        The band [Hz] the force excites (for example from
+        :func:`modalid.report.figures.excited_band`). Outside it the FRF is a ratio of noise
+        floors: those lines are drawn thin and light grey on a grey background labelled
+        "not excited", and the magnitude axis is scaled to the excited lines only.
     title : str, optional
         Figure title.
 
@@ -149,6 +166,13 @@ def plot_frf(
     matplotlib.figure.Figure
     """
     pairs = _pairs(frf, output, input)
+    if excited is None:
+        inside = np.ones(frf.freq.size, dtype=bool)
+    else:
+        inside = (frf.freq >= excited[0]) & (frf.freq <= excited[1])
+    outside = ~inside
+    # grey parts overlap the excited part by one line, so the curve stays joined
+    grey = outside | np.r_[outside[1:], False] | np.r_[False, outside[:-1]]
     with_coherence = coherence and frf.coherence is not None
     n_panels = 3 if with_coherence else 2
     if ax is None:
@@ -168,8 +192,14 @@ def plot_frf(
         label = f"{frf.output_names[o]} / {frf.input_names[i]}"
         units.add(frf_unit(frf.quantity, frf.outputs[o], frf.inputs[i]))
         h = frf.values[o, i]
-        (line,) = ax_mag.semilogy(frf.freq, np.abs(h), lw=1.0, label=label)
-        ax_phase.plot(frf.freq, np.degrees(np.angle(h)), lw=1.0, color=line.get_color())
+        magnitude, phase = np.abs(h), np.degrees(np.angle(h))
+        (line,) = ax_mag.semilogy(frf.freq, np.where(inside, magnitude, np.nan), lw=1.0,
+                                  label=label)
+        ax_phase.plot(frf.freq, np.where(inside, phase, np.nan), lw=1.0,
+                      color=line.get_color())
+        if outside.any():
+            ax_mag.semilogy(frf.freq, np.where(grey, magnitude, np.nan), **_UNEXCITED)
+            ax_phase.plot(frf.freq, np.where(grey, phase, np.nan), **_UNEXCITED)
         if overlay is not None and (match := _overlay_pair(overlay, frf, o, i)) is not None:
             g = overlay.values[match[0], match[1]]
             ax_mag.semilogy(overlay.freq, np.abs(g), "--", lw=1.4, color="k", alpha=0.8,
@@ -177,7 +207,11 @@ def plot_frf(
             ax_phase.plot(overlay.freq, np.degrees(np.angle(g)), "--", lw=1.4, color="k",
                           alpha=0.8)
         if with_coherence:
-            axes[2].plot(frf.freq, frf.coherence[o], lw=1.0, color=line.get_color())
+            axes[2].plot(frf.freq, np.where(inside, frf.coherence[o], np.nan), lw=1.0,
+                         color=line.get_color())
+            if outside.any():
+                axes[2].plot(frf.freq, np.where(grey, frf.coherence[o], np.nan),
+                             **_UNEXCITED)
     unit = units.pop() if len(units) == 1 else "SI"
     ax_mag.set_ylabel(f"|H| {frf.quantity.value} [{unit}]")
     ax_phase.set_ylabel("phase [deg]")
@@ -193,9 +227,18 @@ def plot_frf(
         if markers is not None:
             for f in np.atleast_1d(np.asarray(markers, dtype=float)):
                 axis.axvline(f, color="tab:red", lw=0.8, ls=":")
+    if outside.any():
+        for axis in axes:
+            for k, (low, high) in enumerate(_runs(frf.freq, outside)):
+                axis.axvspan(low, high, color="0.85", alpha=0.6, lw=0,
+                             label="not excited" if axis is ax_mag and k == 0 else None)
+        shown = np.abs(frf.values[[o for o, _ in pairs], [i for _, i in pairs]][:, inside])
+        shown = shown[shown > 0]
+        if shown.size:
+            ax_mag.set_ylim(float(shown.min()) / 2.0, float(shown.max()) * 2.0)
     axes[-1].set_xlabel("frequency [Hz]")
     ax_mag.set_xlim(frf.freq[0], frf.freq[-1])
-    if len(pairs) > 1 or overlay is not None:
+    if len(pairs) > 1 or overlay is not None or outside.any():
         ax_mag.legend(fontsize="small", loc="best")
     if title:
         fig.suptitle(title)

@@ -1,19 +1,37 @@
-"""The platform report's figures (matplotlib, headless Figure objects)."""
+"""The platform report's figures: small picklable specifications and the functions drawing them.
+
+:func:`platform_figures` extracts from a :class:`~hexvib.study.PlatformStudy` what each figure
+shows (a frequency map, one configuration's sweep, per-cut amplitude ranges ...) and submits
+it to the active :class:`modalid.report.render.FigureRenderer`, which draws the figures in
+worker processes while the report's data files are written. The drawing functions below are
+module-level so that a worker finds them by name; they take only those extracted pieces.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
+from hexvib.chatter import StabilityLobes
+from hexvib.geometry import HexapodGeometry
+from hexvib.machining import SpindleSweep, TableConfiguration
+from hexvib.modal import ModalResult
 from hexvib.model import DOFS
 from hexvib.report.tables import _MICRO, _MM, _bands
-from hexvib.study import PlatformStudy
+from hexvib.study import HarmonicStudy, PlatformStudy
+from hexvib.sweep import FrequencyMap
+from modalid.plot import plot_pod_table
+from modalid.report.render import RenderedFigure, active_renderer
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
+
+FIGURE_DPI = 100.0
+"""Resolution of the report's figures [dots per inch]."""
 
 
 def _figure(size: tuple[float, float]) -> Figure:
@@ -40,15 +58,17 @@ def _paper_table3(study: PlatformStudy, mass: float) -> tuple[NDArray[np.float64
     return np.array(heights), np.array(values)
 
 
-def _height_figure(study: PlatformStudy) -> Figure:
+def _height_figure(fmap: FrequencyMap,
+                   references: Sequence[tuple[NDArray[np.float64], NDArray[np.float64]]]
+                   ) -> Figure:
+    """One panel per moving mass; ``references[m]`` = paper Table 3 (heights [m], f [Hz])."""
     from hexvib.plot import plot_frequency_map
 
-    fmap = study.height_map
     masses, heights = fmap.axis("mass"), fmap.axis("z")
     fig = _figure((11.0, 4.6))
     axes = fig.subplots(1, masses.size, sharey=True, squeeze=False)[0]
     for m, (ax, mass) in enumerate(zip(axes, masses, strict=True)):
-        ref_h, ref_f = _paper_table3(study, float(mass))
+        ref_h, ref_f = references[m]
         plot_frequency_map(heights, fmap.f_n[m], mode_labels=fmap.labels[m], ax=ax,
                            reference=(ref_h, ref_f) if ref_h.size else None,
                            reference_label="paper Table 3 (analytical)",
@@ -58,10 +78,9 @@ def _height_figure(study: PlatformStudy) -> Figure:
     return fig
 
 
-def _payload_figure(study: PlatformStudy) -> Figure:
+def _payload_figure(fmap: FrequencyMap) -> Figure:
     from hexvib.plot import plot_frequency_map
 
-    fmap = study.payload_map
     heights, masses = fmap.axis("z"), fmap.axis("mass")
     fig = _figure((11.0, 4.2))
     axes = fig.subplots(1, heights.size, sharey=True, squeeze=False)[0]
@@ -74,10 +93,9 @@ def _payload_figure(study: PlatformStudy) -> Figure:
     return fig
 
 
-def _xy_figure(study: PlatformStudy) -> Figure:
+def _xy_figure(fmap: FrequencyMap) -> Figure:
     from hexvib.plot import plot_workspace_map
 
-    fmap = study.xy_map
     x, y, z = fmap.axis("x"), fmap.axis("y"), fmap.axis("z")
     fig = _figure((12.0, 4.0))
     axes = fig.subplots(1, z.size, squeeze=False)[0]
@@ -88,19 +106,18 @@ def _xy_figure(study: PlatformStudy) -> Figure:
     return fig
 
 
-def _mode_figure(study: PlatformStudy, index: int) -> Figure:
+def _mode_figure(geometry: HexapodGeometry, configuration: TableConfiguration,
+                 modes: ModalResult) -> Figure:
     from hexvib.plot import plot_platform_modes
 
-    configuration = study.configurations[index]
-    return plot_platform_modes(study.geometry, configuration.pose, study.modes[index],
+    return plot_platform_modes(geometry, configuration.pose, modes,
                                title=f"Configuration {configuration.number}: "
                                f"{configuration.label}")
 
 
-def _harmonic_figure(study: PlatformStudy) -> Figure:
+def _harmonic_figure(harmonic: HarmonicStudy) -> Figure:
     from hexvib.plot import plot_harmonic_response
 
-    harmonic = study.harmonic
     case = harmonic.case
     return plot_harmonic_response(
         harmonic.frf, load=case.load, markers=harmonic.natural_frequencies,
@@ -108,21 +125,16 @@ def _harmonic_figure(study: PlatformStudy) -> Figure:
         f"{case.mass:g} kg (dotted: natural frequencies)")
 
 
-def _ranges_figure(study: PlatformStudy) -> Figure:
+def _ranges_figure(speeds: NDArray[np.float64], low: NDArray[np.float64],
+                   high: NDArray[np.float64], titles: Sequence[str], limit: float) -> Figure:
+    """One panel per cut: ``low`` / ``high`` (n_cut, 3, n_speed) [m] over the configurations."""
     from hexvib.plot import plot_vibration_ranges
 
-    milling = study.milling
-    sweep = milling.sweep
-    shown = _distinct_cuts(study)
-    fig = _figure((11.0, 4.4 * len(shown)))
-    axes = fig.subplots(len(shown), 1, squeeze=False)[:, 0]
-    for ax, o in zip(axes, shown, strict=True):
-        amplitude = sweep.amplitude[:, o, :3]  # (n_config, 3, n_speed)
-        plot_vibration_ranges(sweep.spindle_speed_rpm, amplitude.min(axis=0),
-                              amplitude.max(axis=0), names=DOFS[:3],
-                              limit=milling.safe_map.limit, log=True, ax=ax,
-                              title=f"{sweep.operations[o]}: range over the "
-                              f"{len(study.configurations)} configurations")
+    fig = _figure((11.0, 4.4 * len(titles)))
+    axes = fig.subplots(len(titles), 1, squeeze=False)[:, 0]
+    for k, (ax, title) in enumerate(zip(axes, titles, strict=True)):
+        plot_vibration_ranges(speeds, low[k], high[k], names=DOFS[:3], limit=limit, log=True,
+                              ax=ax, title=title)
     return fig
 
 
@@ -137,64 +149,132 @@ def _distinct_cuts(study: PlatformStudy) -> list[int]:
     return kept
 
 
-def _sweep_figure(study: PlatformStudy, index: int) -> Figure:
+def _shown_sweep(sweep: SpindleSweep, configuration: int, cuts: Sequence[int]) -> SpindleSweep:
+    """The sweep of one configuration and the given cuts."""
+    kept = list(cuts)
+    return replace(sweep, configurations=(sweep.configurations[configuration],),
+                   heights=sweep.heights[[configuration]], masses=sweep.masses[[configuration]],
+                   operations=tuple(sweep.operations[o] for o in kept),
+                   peak_to_peak=sweep.peak_to_peak[[configuration]][:, kept],
+                   mean=sweep.mean[[configuration]][:, kept],
+                   n_teeth=tuple(sweep.n_teeth[o] for o in kept),
+                   force_harmonics=tuple(sweep.force_harmonics[o] for o in kept),
+                   natural_frequencies=sweep.natural_frequencies[[configuration]],
+                   damping_ratios=sweep.damping_ratios[[configuration]])
+
+
+def _sweep_figure(sweep: SpindleSweep) -> Figure:
     from hexvib.plot_milling import plot_spindle_sweep
 
-    sweep = study.milling.sweep
-    kept = _distinct_cuts(study)
-    shown = replace(sweep, operations=tuple(sweep.operations[o] for o in kept),
-                    peak_to_peak=sweep.peak_to_peak[:, kept], mean=sweep.mean[:, kept],
-                    n_teeth=tuple(sweep.n_teeth[o] for o in kept),
-                    force_harmonics=tuple(sweep.force_harmonics[o] for o in kept))
-    return plot_spindle_sweep(shown, index)
+    return plot_spindle_sweep(sweep, 0)
 
 
-def _safe_figure(study: PlatformStudy) -> Figure:
-    """Safe (green) and unsafe (red) spindle-speed bands per configuration, one panel per cut."""
+def _safe_figure(speeds: NDArray[np.float64], forced_safe: NDArray[np.bool_],
+                 config_labels: Sequence[str], titles: Sequence[str], limit: float) -> Figure:
+    """Safe (green) and unsafe (red) spindle-speed bands per configuration, one panel per cut;
+    ``forced_safe`` is (n_config, n_cut, n_speed)."""
     from matplotlib.patches import Patch
 
-    safe = study.milling.safe_map
-    sweep = safe.sweep
-    speeds = sweep.spindle_speed_rpm
-    shown = _distinct_cuts(study)
-    n_config = len(study.configurations)
-    fig = _figure((11.0, 1.0 + (0.4 * n_config + 0.8) * len(shown)))
-    axes = fig.subplots(len(shown), 1, sharex=True, squeeze=False)[:, 0]
+    n_config = len(config_labels)
+    fig = _figure((11.0, 1.0 + (0.4 * n_config + 0.8) * len(titles)))
+    axes = fig.subplots(len(titles), 1, sharex=True, squeeze=False)[:, 0]
     colours = {True: "tab:green", False: "tab:red"}
-    for ax, o in zip(axes, shown, strict=True):
+    for k, (ax, title) in enumerate(zip(axes, titles, strict=True)):
         for c in range(n_config):
-            mask = safe.forced_safe[c, o]
+            mask = forced_safe[c, k]
             for state in (True, False):
                 bands = _bands(mask if state else ~mask, speeds)
                 ax.broken_barh([(low, high - low) for low, high in bands], (c - 0.35, 0.7),
                                facecolors=colours[state], edgecolors=colours[state],
                                linewidth=0.6)
-        ax.set_yticks(range(n_config), labels=[f"{cfg.number}: {cfg.label}"
-                                               for cfg in study.configurations])
+        ax.set_yticks(range(n_config), labels=list(config_labels))
         ax.set_ylim(n_config - 0.5, -0.5)
         ax.set_xlim(speeds[0], speeds[-1])
         ax.grid(True, axis="x", alpha=0.35)
-        ax.set_title(f"{sweep.operations[o]}", fontsize="medium")
+        ax.set_title(title, fontsize="medium")
     axes[-1].set_xlabel("spindle speed [rpm]")
-    limit = f"{safe.limit * _MICRO:g} µm"
-    fig.legend(handles=[Patch(color=colours[True], label=f"every translation <= {limit}"),
-                        Patch(color=colours[False], label=f"above {limit}")],
+    text = f"{limit * _MICRO:g} µm"
+    fig.legend(handles=[Patch(color=colours[True], label=f"every translation <= {text}"),
+                        Patch(color=colours[False], label=f"above {text}")],
                fontsize="small", loc="outside upper right", ncols=2)
     return fig
 
 
-def _lobes_figure(study: PlatformStudy, index: int) -> Figure:
+def _lobes_figure(lobes: StabilityLobes, speeds: NDArray[np.float64],
+                  depths: dict[str, float], title: str) -> Figure:
     from hexvib.plot_milling import plot_stability_lobes
 
-    milling = study.milling
-    assert milling.lobes is not None
-    depths: dict[str, float] = {}
-    for cut in milling.conditions:
-        depths.setdefault(cut.operation.value, cut.axial_depth)
-    fig = plot_stability_lobes(milling.lobes[index][0], milling.sweep.spindle_speed_rpm,
-                               axial_depths=depths)
-    fig.axes[0].set_title(f"Configuration {study.configurations[index].number}: "
-                          f"{study.configurations[index].label}")
+    fig = plot_stability_lobes(lobes, speeds, axial_depths=depths)
+    fig.axes[0].set_title(title)
     return fig
 
 
+def sketched_configurations(study: PlatformStudy) -> list[int]:
+    """Indices of the configurations drawn as mode shapes and lobes: stiffest and softest."""
+    return sorted({0, len(study.configurations) - 1})
+
+
+def most_affected_configuration(study: PlatformStudy) -> int:
+    """Index of the configuration with the largest u_x amplitude of any cut."""
+    return int(np.argmax(study.milling.sweep.amplitude[:, :, 0].max(axis=(1, 2))))
+
+
+def platform_figures(study: PlatformStudy, *, dpi: float = FIGURE_DPI
+                     ) -> dict[str, RenderedFigure]:
+    """Submit every figure of the platform report to the active renderer.
+
+    Parameters
+    ----------
+    study : PlatformStudy
+    dpi : float
+        Resolution [dots per inch].
+
+    Returns
+    -------
+    dict
+        ``"pods"``, ``"height"``, ``"payload"``, ``"xy"``, ``"mode-<i>"`` and ``"lobes-<i>"``
+        for the :func:`sketched_configurations`, ``"harmonic"``, ``"ranges"``, ``"sweep"``
+        (the :func:`most_affected_configuration`) and ``"safe"``: each a
+        :class:`~modalid.report.render.RenderedFigure` to pass to ``HtmlReport.figure``.
+    """
+    renderer = active_renderer()
+    milling = study.milling
+    sweep = milling.sweep
+    shown = _distinct_cuts(study)
+    titles = [sweep.operations[o] for o in shown]
+    n_config = len(study.configurations)
+    references = [_paper_table3(study, float(mass)) for mass in study.height_map.axis("mass")]
+    amplitude = sweep.amplitude[:, shown, :3]  # (n_config, n_cut, 3, n_speed)
+    figures = {
+        "pods": renderer.submit(plot_pod_table, study.pods, dpi=dpi),
+        "height": renderer.submit(_height_figure, study.height_map, references, dpi=dpi),
+        "payload": renderer.submit(_payload_figure, study.payload_map, dpi=dpi),
+        "xy": renderer.submit(_xy_figure, study.xy_map, dpi=dpi),
+        "harmonic": renderer.submit(_harmonic_figure, study.harmonic, dpi=dpi),
+        "ranges": renderer.submit(
+            _ranges_figure, sweep.spindle_speed_rpm, amplitude.min(axis=0),
+            amplitude.max(axis=0),
+            [f"{t}: range over the {n_config} configurations" for t in titles],
+            milling.safe_map.limit, dpi=dpi),
+        "sweep": renderer.submit(
+            _sweep_figure, _shown_sweep(sweep, most_affected_configuration(study), shown),
+            dpi=dpi),
+        "safe": renderer.submit(
+            _safe_figure, sweep.spindle_speed_rpm, milling.safe_map.forced_safe[:, shown],
+            [f"{cfg.number}: {cfg.label}" for cfg in study.configurations], titles,
+            milling.safe_map.limit, dpi=dpi),
+    }
+    for index in sketched_configurations(study):
+        figures[f"mode-{index}"] = renderer.submit(
+            _mode_figure, study.geometry, study.configurations[index], study.modes[index],
+            dpi=dpi)
+    if milling.lobes is not None:
+        depths: dict[str, float] = {}
+        for cut in milling.conditions:
+            depths.setdefault(cut.operation.value, cut.axial_depth)
+        for index in sketched_configurations(study):
+            configuration = study.configurations[index]
+            figures[f"lobes-{index}"] = renderer.submit(
+                _lobes_figure, milling.lobes[index][0], sweep.spindle_speed_rpm, depths,
+                f"Configuration {configuration.number}: {configuration.label}", dpi=dpi)
+    return figures

@@ -10,16 +10,11 @@ from typing import Any
 import numpy as np
 
 from hexvib.report.figures import (
+    FIGURE_DPI,
     _distinct_cuts,
-    _harmonic_figure,
-    _height_figure,
-    _lobes_figure,
-    _mode_figure,
-    _payload_figure,
-    _ranges_figure,
-    _safe_figure,
-    _sweep_figure,
-    _xy_figure,
+    most_affected_configuration,
+    platform_figures,
+    sketched_configurations,
 )
 from hexvib.report.tables import (
     _LABELS,
@@ -47,9 +42,10 @@ from modalid.errors import OutputPathError
 from modalid.io.atomic import atomic_write_text
 from modalid.io.uff import write_uff_frf
 from modalid.report.html import HtmlReport
+from modalid.report.render import RenderedFigure
 
 REPORT_NAME = "platform_report.html"
-_DPI = 100.0  # resolution of the embedded figures [dots per inch]
+_DPI = FIGURE_DPI
 _FILE_TEXT = {
     "pods": "pod table used", "natural_frequencies": "f_n and zeta by mode label per "
     "configuration", "modes": "all modes per configuration (f_n, zeta, label, shape)",
@@ -111,7 +107,8 @@ def _comparison_section(report: HtmlReport, table: _Table, number: int, *, unit:
 
 
 def _build(study: PlatformStudy, tables: Mapping[str, _Table],
-           files: Sequence[tuple[str, str, str]], provenance: Mapping[str, Any]) -> HtmlReport:
+           files: Sequence[tuple[str, str, str]], provenance: Mapping[str, Any],
+           figures: Mapping[str, RenderedFigure]) -> HtmlReport:
     milling = study.milling
     natural = tables["natural_frequencies"]
     comparison = tables["comparison"]
@@ -166,8 +163,6 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
                           "lobe pockets."))
     report.flags(flags, caption="Key results")
 
-    from modalid.plot import plot_pod_table
-
     report.section("Pod table", id="pods")
     report.paragraph("Equivalent pod stiffness K_T and damping C_T at the tested pod lengths; "
                      f"between them the table interpolates ({study.pods.interpolation}).")
@@ -179,7 +174,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
         scale={"pod_length": _MM}, formats={"pod_length": ".2f", "f_n": ".1f", "zeta": ".4f",
                                              "k_t": ".4g", "c_t": ".4g"},
         caption="Pod table")
-    report.figure(plot_pod_table(study.pods), "K_T(L) and C_T(L) with the interpolation "
+    report.figure(figures["pods"], "K_T(L) and C_T(L) with the interpolation "
                   "used for every pod length", dpi=_DPI)
 
     report.section("Natural frequencies", id="modes")
@@ -215,25 +210,25 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
                      "two payloads, with the paper's Table 3 (analytical) as squares at its "
                      "three heights (its values in row order; which row is which mode: "
                      "Table 3 comparison above).")
-    report.figure(_height_figure(study), "Natural frequency against platform height",
+    report.figure(figures["height"], "Natural frequency against platform height",
                   dpi=_DPI)
-    report.figure(_payload_figure(study), "Natural frequency against moving mass at three "
+    report.figure(figures["payload"], "Natural frequency against moving mass at three "
                   "heights: translations fall as 1/√m, rotations with the payload's inertia",
                   dpi=_DPI)
     report.paragraph("Lowest natural frequency over the x-y stroke at three heights. Blank "
                      "cells are poses the hexapod cannot reach (a pod beyond its length "
                      "range): the full ±130 mm stroke exists only in the middle of the height "
                      "range.")
-    report.figure(_xy_figure(study), "Lowest natural frequency over the x-y stroke",
+    report.figure(figures["xy"], "Lowest natural frequency over the x-y stroke",
                   dpi=_DPI)
 
     report.section("Mode shapes", id="mode-shapes")
     report.paragraph("The platform drawn on its six pods (grey: at rest; red: displaced along "
                      "the mode, scaled to be visible), for the stiffest and the softest "
                      "configuration.")
-    sketch = sorted({0, len(study.configurations) - 1})
+    sketch = sketched_configurations(study)
     for index in sketch:
-        report.figure(_mode_figure(study, index), "Mode shapes of configuration "
+        report.figure(figures[f"mode-{index}"], "Mode shapes of configuration "
                       f"{study.configurations[index].number} "
                       f"({study.configurations[index].label})", dpi=_DPI)
 
@@ -245,7 +240,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
         f"Hz on a {case.f_step:g} Hz grid plus {case.resonance_points} points across every "
         f"mode's half-power band. The lateral resonance is at {lateral:.2f} Hz. The FRFs "
         f"(6 DOFs × 6 load components) are in {UFF_NAME} (UFF 58).")
-    report.figure(_harmonic_figure(study), "Amplitude of the platform DOFs, Section 4 case",
+    report.figure(figures["harmonic"], "Amplitude of the platform DOFs, Section 4 case",
                   dpi=_DPI)
     peaks = tables["harmonic_peaks"]
     _show(report, peaks, ["configuration", "height", "mass", "grid_peak_u_x", "peak_u_x",
@@ -277,11 +272,11 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
         f"tooth-passing frequency, over {milling.sweep.spindle_speed_rpm.size} spindle speeds "
         f"in {_rpm_range(study)} including every resonance speed. Amplitude is half the "
         "peak-to-peak range over a tooth period.")
-    report.figure(_ranges_figure(study), "Translation amplitude against spindle speed: band "
+    report.figure(figures["ranges"], "Translation amplitude against spindle speed: band "
                   "from the least to the most affected configuration, with the amplitude "
                   "limit", dpi=_DPI)
-    worst = int(np.argmax(milling.sweep.amplitude[:, :, 0].max(axis=(1, 2))))
-    report.figure(_sweep_figure(study, worst), "All six DOFs against spindle speed for the "
+    worst = most_affected_configuration(study)
+    report.figure(figures["sweep"], "All six DOFs against spindle speed for the "
                   f"most affected configuration ({study.configurations[worst].label})",
                   dpi=_DPI)
     report.section("Comparison with paper Table 5", id="table5", level=3)
@@ -295,7 +290,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
 
     report.section("Safe-operation map", id="safe-map")
     report.paragraph(_safe_text(study, safe_rows))
-    report.figure(_safe_figure(study), "Spindle speeds at which every translation amplitude "
+    report.figure(figures["safe"], "Spindle speeds at which every translation amplitude "
                   "stays within the limit (forced vibration), per configuration", dpi=_DPI)
     safe_table = tables["safe_map"]
     distinct = {milling.operations[o] for o in _distinct_cuts(study)}
@@ -320,7 +315,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
                          "rigid tool), for the stiffest and the softest configuration; dashed: "
                          "the cuts' axial depths.")
         for index in sketch:
-            report.figure(_lobes_figure(study, index), "Stability limit against spindle "
+            report.figure(figures[f"lobes-{index}"], "Stability limit against spindle "
                           f"speed, configuration {study.configurations[index].number}",
                           dpi=_DPI)
         chatter = tables["chatter"]
@@ -436,9 +431,10 @@ def write_platform_report(study: PlatformStudy, out_dir: str | Path, *,
     """
     folder = _folder(out_dir)
     inputs = _input_files(provenance)
+    figures = platform_figures(study, dpi=_DPI)  # rendered while the data files are written
     tables = platform_tables(study)
     digests = _write_data(study, folder, tables, inputs)
     files = [(name, _FILE_TEXT[name.rsplit(".", 1)[0]], digest)
              for name, digest in digests.items()]
-    report = _build(study, tables, files, provenance)
+    report = _build(study, tables, files, provenance, figures)
     return report.write(folder / REPORT_NAME, inputs=inputs)

@@ -16,8 +16,9 @@ from typing import Any
 
 from modalid.campaign import CampaignResult, TestResult
 from modalid.io.results import MODE_UNITS, campaign_to_dict, package_versions
-from modalid.plot import plot_frf, plot_pod_table, plot_stabilization, plot_time_record
+from modalid.report.figures import FIGURE_DPI, campaign_figures
 from modalid.report.html import HtmlReport
+from modalid.report.render import RenderedFigure
 
 __all__ = ["build_identification_report", "write_campaign_outputs",
            "write_identification_report"]
@@ -46,7 +47,8 @@ def _flags(test: TestResult) -> list[tuple[str, str]]:
     return flags
 
 
-def _test_section(report: HtmlReport, test: TestResult, entry: dict[str, Any]) -> None:
+def _test_section(report: HtmlReport, test: TestResult, entry: dict[str, Any],
+                  figures: dict[str, RenderedFigure]) -> None:
     spec = test.spec
     report.section(f"Test {spec.id}: {spec.settings.get('label', spec.id)}",
                    id=f"test-{spec.id}")
@@ -67,19 +69,16 @@ def _test_section(report: HtmlReport, test: TestResult, entry: dict[str, Any]) -
         caption=f"Record and FRF settings of test {spec.id}",
     )
     if test.record is not None:
-        report.figure(plot_time_record(test.record, t_max=0.05),
+        report.figure(figures[f"time-{spec.id}"], dpi=FIGURE_DPI,
                       caption=f"Test {spec.id}: first 50 ms of the record")
     if test.frf is not None:
-        overlay = (None if test.mode is None
-                   else test.mode.synthesize(test.frf.band(*test.mode.band).freq))
         report.figure(
-            plot_frf(test.frf, overlay=overlay, band=spec.band,
-                     markers=None if test.mode is None else [test.mode.f_n]),
+            figures[f"frf-{spec.id}"], dpi=FIGURE_DPI,
             caption=f"Test {spec.id}: FRF magnitude, phase and coherence, fit in "
                     f"{spec.band[0]:g}-{spec.band[1]:g} Hz overlaid",
         )
     if test.fit is not None and test.fit.chart is not None:
-        report.figure(plot_stabilization(test.fit.chart, frf=test.frf, selected=test.fit.f_n),
+        report.figure(figures[f"chart-{spec.id}"], dpi=FIGURE_DPI,
                       caption=f"Test {spec.id}: stabilization chart")
     if test.mode is not None and "modes" in entry:
         report.table(
@@ -102,8 +101,7 @@ def _test_section(report: HtmlReport, test: TestResult, entry: dict[str, Any]) -
             "the stable poles (no frequencies given), for context: further pod modes and how "
             "far they are from the axial mode. K_T comes from the fit above."
         )
-        report.figure(plot_stabilization(test.survey.chart, frf=test.frf,
-                                         selected=test.survey.f_n),
+        report.figure(figures[f"survey-{spec.id}"], dpi=FIGURE_DPI,
                       caption=f"Test {spec.id}: stabilization chart over {band[0]:g}-"
                               f"{band[1]:g} Hz (selected poles marked)")
         report.table(
@@ -123,6 +121,7 @@ def _test_section(report: HtmlReport, test: TestResult, entry: dict[str, Any]) -
 def build_identification_report(result: CampaignResult, *, command: str | None = None
                                  ) -> HtmlReport:
     """Assemble the report of a campaign (no I/O)."""
+    figures = campaign_figures(result, dpi=FIGURE_DPI)  # rendered while the tables are built
     payload = campaign_to_dict(result)
     report = HtmlReport(f"Pod identification: {result.manifest.name}",
                         subtitle=result.manifest.description or None)
@@ -153,12 +152,12 @@ def build_identification_report(result: CampaignResult, *, command: str | None =
             caption="Pod table (± one standard deviation); the platform model reads K_T and "
                     f"C_T at each pod's length ({result.pod_table.interpolation} interpolation)",
         )
-        report.figure(plot_pod_table(result.pod_table),
+        report.figure(figures["pods"], dpi=FIGURE_DPI,
                       caption="K_T(L) and C_T(L): tests and interpolation curve")
     else:
         report.paragraph(f"No pod table: {result.pod_table_error}")
     for test, entry in zip(result.tests, payload["tests"], strict=True):
-        _test_section(report, test, entry)
+        _test_section(report, test, entry, figures)
     files = [(entry["record"], entry["sha256"]) for entry in payload["tests"]]
     report.provenance({
         "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
