@@ -252,7 +252,15 @@ def _ranges_csv(header: str, operations: tuple[str, ...], ranges: np.ndarray,
 
 def _save(fig: Any, path: Path) -> None:
     with atomic_output(path) as temporary:
-        fig.savefig(temporary, format="png", dpi=110)
+        fig.savefig(temporary, format="png")
+
+
+def _run_map_rendering(args: argparse.Namespace) -> int:
+    from modalid.report.render import FigureRenderer
+
+    # with --output, the figures render in worker processes, started while the map computes
+    with FigureRenderer(workers=None if args.output is not None else 0):
+        return _run_map(args)
 
 
 def _run_map(args: argparse.Namespace) -> int:
@@ -344,19 +352,9 @@ def _run_map(args: argparse.Namespace) -> int:
         atomic_write_text(folder / "safe_bands.csv", _bands_csv(safe_map), inputs=inputs.files)
         atomic_write_text(folder / "map.json", json.dumps(report, indent=1),
                           inputs=inputs.files)
-        for c in range(len(dynamics)):
-            _save(plot_milling.plot_spindle_sweep(sweep, c), folder / f"sweep_{c + 1}.png")
-            if lobes is not None:
-                _save(plot_milling.plot_stability_lobes(
-                    lobes[c][0], sweep.spindle_speed_rpm,
-                    axial_depths={f"{c_.operation.value}": c_.axial_depth
-                                  for c_ in operations}), folder / f"lobes_{c + 1}.png")
-        for mass in np.unique(sweep.masses):
-            if np.sum(np.isclose(sweep.masses, mass)) < 2:
-                continue
-            for o, op in enumerate(sweep.operations):
-                _save(plot_milling.plot_machining_map(safe_map, o, float(mass)),
-                      folder / f"map_{op}_{mass:g}kg.png")
+        for path, figure in plot_milling.map_figures(sweep, lobes, safe_map, operations,
+                                                     folder):
+            _save(figure, path)
         report["output"] = str(folder)
     if args.json:
         _write(json.dumps(report, indent=2))
@@ -417,4 +415,4 @@ def add_milling_parsers(subparsers: Any) -> None:
     maps.add_argument("--output", type=Path, metavar="DIR",
                       help="folder for tables (CSV, JSON) and figures (PNG); created if needed")
     _add_common(maps)
-    maps.set_defaults(func=_run_map)
+    maps.set_defaults(func=_run_map_rendering)

@@ -419,9 +419,12 @@ def _progress_bar() -> Callable[[str, int, int], None]:
 def _run_main(args: argparse.Namespace) -> int:
     from hexvib.run import run_main_job
     from hexvib.study import StudySettings
+    from modalid.report.render import FigureRenderer
 
-    result = run_main_job(args.manifest, args.output, settings=StudySettings(fast=args.fast),
-                          log=print, progress=_progress_bar())
+    with FigureRenderer():  # the reports' figures render in worker processes
+        result = run_main_job(args.manifest, args.output,
+                              settings=StudySettings(fast=args.fast), log=print,
+                              progress=_progress_bar())
     print(f"done in {result.seconds:.1f} s: {len(result.campaign.tests)} pod tests "
           f"({len(result.campaign.failed)} failed); report: {result.folder / 'index.html'}")
     if not result.ok:

@@ -285,7 +285,9 @@ def plot_mode_shape(
     legend : bool
         Draw the legend.
     title : str, optional
-        Title (for example the mode's frequency and label); the display scale is appended.
+        Title (for example the mode's frequency and label); the display scale is appended
+        ("shape scaled by 0.275 for display": the drawn joint displacements are the mode
+        shape times that factor, in m).
 
     Returns
     -------
@@ -345,8 +347,8 @@ def plot_mode_shape(
             axis.grid(True, alpha=0.3)
     if legend:
         axes[0].legend(fontsize="small", loc="upper left")
-    text = f"displacement × {scale:.3g}"
-    heading = f"{title} ({text})" if title else text
+    text = f"shape scaled by {scale:.3g} for display"
+    heading = f"{title}\n({text})" if title else text
     if ax is None:
         fig.suptitle(heading)
     else:
@@ -387,6 +389,8 @@ def plot_mode_shapes(
     Returns
     -------
     matplotlib.figure.Figure
+        One legend below the panels (covering none of them), titled with what the panels'
+        scale factors mean.
     """
     shapes = np.asarray(mode_shapes, dtype=float)
     if shapes.ndim != 2 or shapes.shape[0] != 6:
@@ -394,7 +398,7 @@ def plot_mode_shapes(
     n_modes = shapes.shape[1]
     ncols = max(1, min(int(ncols), n_modes))
     nrows = -(-n_modes // ncols)
-    fig = _new_figure((4.2 * ncols, 4.0 * nrows))
+    fig = _new_figure((4.2 * ncols, 4.0 * nrows + 0.6))
     for r in range(n_modes):
         ax = fig.add_subplot(nrows, ncols, r + 1, projection="3d")
         details = []
@@ -404,7 +408,12 @@ def plot_mode_shapes(
             details.append(f"{float(np.asarray(f_n)[r]):.1f} Hz")
         heading = f"mode {r + 1}" + (": " + ", ".join(details) if details else "")
         plot_mode_shape(base_joints, platform_joints, shapes[:, r], origin=origin, ax=ax,
-                        legend=r == 0, title=heading)
+                        legend=False, title=heading)
+    fig.legend(*fig.axes[0].get_legend_handles_labels(), loc="outside lower center",
+               ncols=3, fontsize="small",
+               title="each mode shape scaled for display (factor in its panel): its largest "
+                     "joint displacement drawn as 25 % of the platform radius",
+               title_fontsize="small")
     if title:
         fig.suptitle(title)
     return fig

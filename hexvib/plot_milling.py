@@ -7,22 +7,31 @@ inside the functions) and returns it; the data come from :mod:`hexvib.milling`,
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
+from dataclasses import replace
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from hexvib.chatter import StabilityLobes
 from hexvib.machining import SafeOperationMap, SpindleSweep
 from hexvib.milling import MillingCondition, cutting_forces, force_harmonics
+from modalid.report.render import RenderedFigure, active_renderer
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["plot_cutting_forces", "plot_machining_map", "plot_spindle_sweep",
-           "plot_stability_lobes"]
+__all__ = ["MAP_DPI", "map_figures", "one_configuration", "plot_cutting_forces",
+           "plot_machining_map", "plot_spindle_sweep", "plot_stability_lobes"]
 
 _MICRO = 1e6
+_CUT_STYLES = {"roughing": ("tab:red", "--"), "finishing": ("tab:blue", "-.")}
+"""Colour and line style of each operation's lines (a cut's name starts with it)."""
+_OTHER_STYLES = (("tab:purple", ":"), ("tab:brown", (0, (5, 2, 1, 2))))
+MAP_DPI = 110.0
+"""Resolution of the figures ``hexvib map`` writes [dots per inch]."""
 
 
 def _figure(size: tuple[float, float]) -> Figure:
@@ -62,10 +71,19 @@ def plot_cutting_forces(condition: MillingCondition, *, n_harmonics: int = 10) -
     return fig
 
 
+def _cut_style(label: str, index: int) -> tuple[str, str]:
+    """Colour (by operation, :data:`_CUT_STYLES`) and line style (solid up, dotted down
+    milling) of a cut ``"<operation>-<direction>"``."""
+    operation, _, direction = label.partition("-")
+    colour = _CUT_STYLES.get(operation, _OTHER_STYLES[index % len(_OTHER_STYLES)])[0]
+    return colour, ":" if direction == "down" else "-"
+
+
 def plot_spindle_sweep(sweep: SpindleSweep, configuration: int = 0) -> Figure:
     """Vibration amplitude of each DOF against spindle speed, one curve per cut.
 
-    Translations in µm, rotations in µrad, logarithmic amplitude axes.
+    Translations in µm, rotations in µrad, logarithmic amplitude axes; roughing and
+    finishing in their own colours, down milling dotted.
     """
     fig = _figure((11.0, 6.0))
     axes = fig.subplots(2, 3, sharex=True)
@@ -74,8 +92,9 @@ def plot_spindle_sweep(sweep: SpindleSweep, configuration: int = 0) -> Figure:
         values = sweep.amplitude[configuration, :, d] * _MICRO
         excited = np.any(values > 0)
         for o, label in enumerate(sweep.operations):
+            colour, style = _cut_style(label, o)
             ax.plot(speeds, np.where(values[o] > 0, values[o], np.nan), linewidth=0.7,
-                    label=label)
+                    color=colour, linestyle=style, label=label)
         if excited:
             ax.set_yscale("log")
         else:
@@ -100,7 +119,8 @@ def plot_stability_lobes(lobes: StabilityLobes, spindle_speed_rpm: ArrayLike, *,
     spindle_speed_rpm : array_like
         Speeds to draw [rpm].
     axial_depths : dict, optional
-        Cuts to mark as horizontal lines, name -> axial depth [m].
+        Cuts to mark as horizontal lines, name -> axial depth [m]; roughing and finishing
+        each have their own colour and line style (:data:`_CUT_STYLES`), in the legend.
     """
     speeds = np.asarray(spindle_speed_rpm, dtype=float)
     limit = lobes.limit_at(speeds)
@@ -110,8 +130,10 @@ def plot_stability_lobes(lobes: StabilityLobes, spindle_speed_rpm: ArrayLike, *,
                 linewidth=0.8, label="stability limit")
     ax.axhline(lobes.critical_depth * 1e3, color="grey", linestyle=":",
                label=f"absolute limit {lobes.critical_depth * 1e3:.3g} mm")
-    for name, depth in (axial_depths or {}).items():
-        ax.axhline(depth * 1e3, linestyle="--", label=f"{name}: a = {depth * 1e3:g} mm")
+    for k, (name, depth) in enumerate((axial_depths or {}).items()):
+        colour, style = _CUT_STYLES.get(name, _OTHER_STYLES[k % len(_OTHER_STYLES)])
+        ax.axhline(depth * 1e3, color=colour, linestyle=style, linewidth=1.4,
+                   label=f"{name}: a = {depth * 1e3:g} mm")
     ax.set_xlabel("spindle speed [rpm]")
     ax.set_ylabel("axial depth [mm]")
     ax.legend(fontsize="small")
@@ -124,14 +146,76 @@ def plot_machining_map(safe_map: SafeOperationMap, operation: int, mass: float) 
     Uses :func:`hexvib.plot.plot_safe_operation_map`; configurations of the sweep with the
     given moving mass [kg] form the height axis; the amplitude limit is contoured.
     """
-    from hexvib.plot import plot_safe_operation_map
+    return _machining_map(*_machining_map_data(safe_map, operation, mass))
 
+
+def _machining_map_data(safe_map: SafeOperationMap, operation: int, mass: float
+                        ) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                   NDArray[np.float64], float, str]:
+    """What :func:`plot_machining_map` draws: speeds [rpm], heights [m], amplitude (n_height,
+    n_speed) [m], limit [m], title."""
     sweep = safe_map.sweep
     rows = np.nonzero(np.isclose(sweep.masses, mass))[0]
     if rows.size == 0:
         raise ValueError(f"no configuration with mass {mass:g} kg in the sweep")
     rows = rows[np.argsort(sweep.heights[rows])]
     amplitude = sweep.amplitude[rows, operation, :3].max(axis=1)
-    return plot_safe_operation_map(
-        sweep.spindle_speed_rpm, sweep.heights[rows], amplitude, safe_map.limit, log=True,
-        title=f"{sweep.operations[operation]}, {mass:g} kg: max(|u_x|, |u_y|, |u_z|)")
+    return (sweep.spindle_speed_rpm, sweep.heights[rows], amplitude, safe_map.limit,
+            f"{sweep.operations[operation]}, {mass:g} kg: max(|u_x|, |u_y|, |u_z|)")
+
+
+def _machining_map(speeds: NDArray[np.float64], heights: NDArray[np.float64],
+                   amplitude: NDArray[np.float64], limit: float, title: str) -> Figure:
+    from hexvib.plot import plot_safe_operation_map
+
+    return plot_safe_operation_map(speeds, heights, amplitude, limit, log=True, title=title)
+
+
+def one_configuration(sweep: SpindleSweep, configuration: int,
+                      cuts: Sequence[int] | None = None) -> SpindleSweep:
+    """The sweep of one configuration (and of the given cuts, default all), for a figure."""
+    kept = list(range(len(sweep.operations)) if cuts is None else cuts)
+    return replace(sweep, configurations=(sweep.configurations[configuration],),
+                   heights=sweep.heights[[configuration]], masses=sweep.masses[[configuration]],
+                   operations=tuple(sweep.operations[o] for o in kept),
+                   peak_to_peak=sweep.peak_to_peak[[configuration]][:, kept],
+                   mean=sweep.mean[[configuration]][:, kept],
+                   n_teeth=tuple(sweep.n_teeth[o] for o in kept),
+                   force_harmonics=tuple(sweep.force_harmonics[o] for o in kept),
+                   natural_frequencies=sweep.natural_frequencies[[configuration]],
+                   damping_ratios=sweep.damping_ratios[[configuration]])
+
+
+def _lobes_figure(lobes: StabilityLobes, speeds: NDArray[np.float64],
+                  depths: dict[str, float]) -> Figure:
+    return plot_stability_lobes(lobes, speeds, axial_depths=depths)
+
+
+def map_figures(sweep: SpindleSweep, lobes: Sequence[Sequence[StabilityLobes]] | None,
+                safe_map: SafeOperationMap, conditions: Sequence[MillingCondition],
+                folder: Path) -> Iterator[tuple[Path, RenderedFigure]]:
+    """The figures of ``hexvib map``, all submitted to the active renderer before the first
+    is yielded: ``sweep_<c>.png`` and ``lobes_<c>.png`` per configuration, and
+    ``map_<cut>_<mass>kg.png`` per cut and moving mass with two or more heights.
+
+    Yields
+    ------
+    (Path, RenderedFigure)
+        Where each figure goes in ``folder``, and the figure being rendered.
+    """
+    renderer = active_renderer()
+    depths = {f"{c.operation.value}": c.axial_depth for c in conditions}
+    figures: list[tuple[Path, RenderedFigure]] = []
+    for c in range(len(sweep.configurations)):
+        figures.append((folder / f"sweep_{c + 1}.png", renderer.submit(
+            plot_spindle_sweep, one_configuration(sweep, c), dpi=MAP_DPI)))
+        if lobes is not None:
+            figures.append((folder / f"lobes_{c + 1}.png", renderer.submit(
+                _lobes_figure, lobes[c][0], sweep.spindle_speed_rpm, depths, dpi=MAP_DPI)))
+    for mass in np.unique(sweep.masses):
+        if np.sum(np.isclose(sweep.masses, mass)) < 2:
+            continue
+        for o, op in enumerate(sweep.operations):
+            figures.append((folder / f"map_{op}_{mass:g}kg.png", renderer.submit(
+                _machining_map, *_machining_map_data(safe_map, o, float(mass)), dpi=MAP_DPI)))
+    yield from figures

@@ -10,7 +10,6 @@ module-level so that a worker finds them by name; they take only those extracted
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -21,6 +20,7 @@ from hexvib.geometry import HexapodGeometry
 from hexvib.machining import SpindleSweep, TableConfiguration
 from hexvib.modal import ModalResult
 from hexvib.model import DOFS
+from hexvib.plot_milling import one_configuration
 from hexvib.report.tables import _MICRO, _MM, _bands
 from hexvib.study import HarmonicStudy, PlatformStudy
 from hexvib.sweep import FrequencyMap
@@ -149,20 +149,6 @@ def _distinct_cuts(study: PlatformStudy) -> list[int]:
     return kept
 
 
-def _shown_sweep(sweep: SpindleSweep, configuration: int, cuts: Sequence[int]) -> SpindleSweep:
-    """The sweep of one configuration and the given cuts."""
-    kept = list(cuts)
-    return replace(sweep, configurations=(sweep.configurations[configuration],),
-                   heights=sweep.heights[[configuration]], masses=sweep.masses[[configuration]],
-                   operations=tuple(sweep.operations[o] for o in kept),
-                   peak_to_peak=sweep.peak_to_peak[[configuration]][:, kept],
-                   mean=sweep.mean[[configuration]][:, kept],
-                   n_teeth=tuple(sweep.n_teeth[o] for o in kept),
-                   force_harmonics=tuple(sweep.force_harmonics[o] for o in kept),
-                   natural_frequencies=sweep.natural_frequencies[[configuration]],
-                   damping_ratios=sweep.damping_ratios[[configuration]])
-
-
 def _sweep_figure(sweep: SpindleSweep) -> Figure:
     from hexvib.plot_milling import plot_spindle_sweep
 
@@ -257,7 +243,7 @@ def platform_figures(study: PlatformStudy, *, dpi: float = FIGURE_DPI
             [f"{t}: range over the {n_config} configurations" for t in titles],
             milling.safe_map.limit, dpi=dpi),
         "sweep": renderer.submit(
-            _sweep_figure, _shown_sweep(sweep, most_affected_configuration(study), shown),
+            _sweep_figure, one_configuration(sweep, most_affected_configuration(study), shown),
             dpi=dpi),
         "safe": renderer.submit(
             _safe_figure, sweep.spindle_speed_rpm, milling.safe_map.forced_safe[:, shown],

@@ -131,7 +131,8 @@ def _axes_content(ax: Axes) -> list[Any]:
         items.append(("image", _array_text(image.get_array())))
     legend = ax.get_legend()
     if legend is not None:
-        items.append(("legend", [t.get_text() for t in legend.get_texts()]))
+        items.append(("legend", legend.get_title().get_text(),
+                      [t.get_text() for t in legend.get_texts()]))
     return items
 
 
@@ -153,7 +154,8 @@ def figure_content(fig: Figure) -> str:
     """
     items: list[Any] = [fig.get_size_inches().tolist(),
                         None if fig._suptitle is None else fig._suptitle.get_text()]
-    items += [[t.get_text() for t in legend.get_texts()] for legend in fig.legends]
+    items += [(legend.get_title().get_text(), [t.get_text() for t in legend.get_texts()])
+              for legend in fig.legends]
     items += [_axes_content(ax) for ax in fig.axes]
     return hashlib.sha256(repr(items).encode("utf-8")).hexdigest()
 

@@ -68,7 +68,7 @@ def test_plot_mode_shape_3d_draws_pods_to_displaced_joints():
         np.testing.assert_allclose([x[1], y[1], z[1]], (top[i] + [0.02, 0, 0]) * 1e3,
                                    rtol=1e-12)
         np.testing.assert_allclose([x[0], y[0], z[0]], base[i] * 1e3, rtol=1e-12)
-    assert "× 0.02" in fig.texts[0].get_text()
+    assert "shape scaled by 0.02 for display" in fig.texts[0].get_text()
     assert _png_bytes(fig).startswith(PNG_MAGIC)
 
 
@@ -210,7 +210,7 @@ def test_plot_mode_shapes_grid_titles_and_scales():
                                 labels=["x", "y", "torsion_z", "tilt_x"], origin=origin)
     assert len(fig.axes) == 4
     titles = [ax.get_title() for ax in fig.axes]
-    assert titles[0].startswith("mode 1: x, 112.5 Hz (displacement × ")
+    assert titles[0].startswith("mode 1: x, 112.5 Hz\n(shape scaled by ")
     assert titles[3].startswith("mode 4: tilt_x, 579.5 Hz")
     with pytest.raises(ValueError, match=r"\(6, n_modes\)"):
         plot.plot_mode_shapes(base, top, np.ones((3, 2)))
@@ -364,3 +364,55 @@ def test_plot_stability_lobes_of_real_chatter_result():
     envelope = next(ln for ln in fig.axes[0].get_lines() if ln.get_label() == "stability limit")
     np.testing.assert_allclose(envelope.get_ydata(), lobes.limit_at(speeds) * 1e3, rtol=1e-12)
     assert _png_bytes(fig).startswith(PNG_MAGIC)
+
+
+def test_mode_shape_legend_covers_no_panel_and_explains_the_scale():
+    base, top, origin = _paper_like_joints()
+    fig = plot.plot_mode_shapes(base, top, np.eye(6), f_n=np.arange(1.0, 7.0) * 100.0,
+                                labels=["x", "y", "z", "tilt_x", "tilt_y", "torsion_z"],
+                                origin=origin)
+    assert all(ax.get_legend() is None for ax in fig.axes)
+    (legend,) = fig.legends
+    assert "scaled for display" in legend.get_title().get_text()
+    assert [t.get_text() for t in legend.get_texts()] == [
+        "base", "platform, undeformed", "platform, mode shape"]
+    for ax in fig.axes:
+        assert "shape scaled by " in ax.get_title() and " for display" in ax.get_title()
+    fig.draw_without_rendering()
+    box = legend.get_window_extent()
+    for ax in fig.axes:
+        assert not box.overlaps(ax.get_window_extent())  # below every panel
+
+
+def _real_lobes():
+    from hexvib.chatter import stability_lobes
+    from hexvib.milling import paper_condition
+
+    freq = np.linspace(1.0, 1500.0, 1500)
+    omega = 2 * np.pi * freq
+    k, m = 2e7, 40.0
+    values = np.zeros((2, 2, freq.size), complex)
+    values[0, 0] = 1 / (k - omega**2 * m + 1j * omega * 2 * 0.03 * np.sqrt(k * m))
+    values[1, 1] = values[0, 0] / 1.2
+    frf = FRF(freq=freq, values=values, quantity="receptance",
+              outputs=(Channel("x", Quantity.DISPLACEMENT), Channel("y", Quantity.DISPLACEMENT)),
+              inputs=(Channel("Fx", Quantity.FORCE), Channel("Fy", Quantity.FORCE)),
+              estimator="model")
+    return stability_lobes(frf, paper_condition("roughing", "up"), n_lobes=5)
+
+
+def test_chatter_plot_draws_roughing_and_finishing_in_distinct_styles():
+    from hexvib.plot_milling import plot_stability_lobes
+
+    fig = plot_stability_lobes(_real_lobes(), np.linspace(1000.0, 20000.0, 200),
+                               axial_depths={"roughing": 4e-3, "finishing": 1e-3})
+    ax = fig.axes[0]
+    cuts = {ln.get_label().split(":")[0]: ln for ln in ax.get_lines()
+            if ln.get_label().startswith(("roughing", "finishing"))}
+    rough, finish = cuts["roughing"], cuts["finishing"]
+    np.testing.assert_allclose(rough.get_ydata(), 4.0)  # mm
+    np.testing.assert_allclose(finish.get_ydata(), 1.0)
+    assert rough.get_color() != finish.get_color()
+    assert rough.get_linestyle() != finish.get_linestyle()
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "roughing: a = 4 mm" in legend and "finishing: a = 1 mm" in legend

@@ -242,3 +242,137 @@ def test_plot_module_imports_no_matplotlib_until_called():
                             check=False)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "False"
+
+
+# -- unexcited band -----------------------------------------------------------------------------
+def test_plot_frf_greys_the_unexcited_band_and_scales_to_the_excited_lines(measured):
+    """Above the excitation band the FRF is noise over noise: drawn grey, not setting the
+    magnitude axis; the excited lines keep their colour and their exact values."""
+    freq = np.linspace(0.0, 8000.0, 1001)
+    values = np.ones((1, 1, freq.size), complex)
+    values[0, 0, freq > 6400.0] = 1e4  # the full-scale noise the force did not excite
+    values[0, 0, freq == 4000.0] = 50.0  # a resonance peak inside the band
+    frf = replace(measured, freq=freq, values=values,
+                  coherence=np.where(freq > 6400.0, 0.05, 0.99)[np.newaxis])
+    fig = plot.plot_frf(frf, excited=(0.0, 6400.0))
+    ax_mag, ax_phase, ax_coh = fig.axes
+    data, grey = ax_mag.get_lines()[:2]
+    inside = freq <= 6400.0
+    np.testing.assert_array_equal(data.get_ydata()[inside], np.abs(values[0, 0, inside]))
+    assert np.isnan(data.get_ydata()[~inside]).all()
+    assert grey.get_color() == "0.6"
+    np.testing.assert_array_equal(grey.get_ydata()[~inside], 1e4)
+    assert np.isnan(grey.get_ydata()[freq < 6336.0]).all()  # joined by one line only
+    # the axis spans the excited lines (peak 50, floor 1) with a factor 2 of margin each side
+    assert ax_mag.get_ylim() == pytest.approx((0.5, 100.0))
+    labels = [t.get_text() for t in ax_mag.get_legend().get_texts()]
+    assert "not excited" in labels
+    for axis in (ax_mag, ax_phase, ax_coh):
+        (span,) = [p for p in axis.patches if p.get_facecolor()[:3] == pytest.approx(
+            (0.85, 0.85, 0.85))]
+        assert span.get_x() == pytest.approx(6400.0 + 4.0)  # first unexcited line - half a line
+    assert np.isnan(ax_coh.get_lines()[0].get_ydata()[~inside]).all()
+
+
+def test_plot_frf_without_excited_band_draws_every_line():
+    freq = np.linspace(0.0, 100.0, 11)
+    frf = FRF(freq=freq, values=np.ones((1, 1, 11), complex), quantity="receptance",
+              outputs=(Channel("x", Quantity.DISPLACEMENT),),
+              inputs=(Channel("f", Quantity.FORCE),))
+    fig = plot.plot_frf(frf)
+    assert len(fig.axes[0].get_lines()) == 1
+    assert fig.axes[0].get_legend() is None
+
+
+def test_excited_band_is_where_the_force_has_power():
+    """A periodic random force over 0-6400 Hz at fs 16384: the lines above 6400 Hz hold
+    round-off only (far below -30 dB), the DC line is removed by the generator."""
+    from modalid.estimate import estimate_frf
+    from modalid.report.figures import excited_band
+    from modalid.synth import periodic_random_record
+
+    pod = ModalModel.from_stiffness(f_n=[2546.0], zeta=[0.033], k=[2.5e8])
+    record = periodic_random_record(pod, fs=16384, n_periods=2, period_samples=4096,
+                                    band=(0, 6400), force_rms=0.2, rng=1)
+    frf = estimate_frf(record, window="rect", nperseg=4096)
+    low, high = excited_band(record, record.channel_names[0], frf)
+    assert high == pytest.approx(6400.0)  # the band's last line (4 Hz spacing)
+    assert low <= 8.0
+    assert excited_band(replace(record), record.channel_names[0], frf.band(100.0, 6000.0)) \
+        is None
+
+
+# -- rendering ---------------------------------------------------------------------------------
+def test_decimation_keeps_every_pixel_columns_extremes_and_gaps():
+    """Per pixel column the first, lowest, highest and last point stay (original points):
+    the drawn extremes, hence every resonance peak, are exact; NaN gaps stay gaps."""
+    from matplotlib.figure import Figure
+
+    from modalid.report.render import decimate_lines
+
+    rng = np.random.default_rng(3)
+    x = np.linspace(10.0, 20000.0, 40_000)
+    y = np.abs(rng.standard_normal(x.size)) + 1e-3
+    y[12_345] = 1e3  # a resonance peak one sample wide
+    y[30_000:30_100] = np.nan
+    fig = Figure(figsize=(4.0, 3.0), dpi=100)
+    ax = fig.add_subplot()
+    ax.loglog(x, y)
+    ax.plot(x, y, "o")  # markers: every point shows, left alone
+    removed = decimate_lines(fig)
+    kept_x, kept_y = ax.lines[0].get_data()
+    assert removed == x.size - kept_x.size > 30_000
+    assert ax.lines[1].get_xdata().size == x.size
+    assert np.isin(kept_x, x).all() and (np.diff(kept_x) > 0).all()  # original, in order
+    assert np.nanmax(kept_y) == 1e3
+    assert kept_x[0] == x[0] and kept_x[-1] == x[-1]
+    assert 1 <= np.isnan(kept_y).sum() <= 2  # the gap
+    columns = np.floor((np.log10(x) - np.log10(x[0])) / np.ptp(np.log10(x)) * 400)
+    kept = np.isin(x, kept_x)
+    for column in np.unique(columns):
+        pick = (columns == column) & np.isfinite(y)
+        if pick.any():
+            assert np.max(y[pick & kept]) == np.max(y[pick])
+            assert np.min(y[pick & kept]) == np.min(y[pick])
+
+
+def test_rendered_figure_refuses_other_save_settings():
+    from modalid.report.render import FigureRenderer
+
+    table = PodTable.paper_table1()
+    with FigureRenderer(workers=0, record=True) as renderer:
+        pending = renderer.submit(plot.plot_pod_table, table, dpi=60)
+        again = renderer.submit(plot.plot_pod_table, table, dpi=60)
+        buffer = io.BytesIO()
+        pending.savefig(buffer, format="png", dpi=60, metadata={"Software": None})
+        with pytest.raises(ValueError, match="rendered as png at 60 dpi"):
+            pending.savefig(io.BytesIO(), format="png", dpi=110)
+        with pytest.raises(ValueError, match="bbox_inches"):
+            pending.savefig(io.BytesIO(), bbox_inches="tight")
+    assert again is pending  # one specification, rendered once
+    assert buffer.getvalue().startswith(PNG_MAGIC)
+    assert pending.content == _content(plot.plot_pod_table(table))
+
+
+def _content(fig):
+    from modalid.report.render import figure_content
+
+    return figure_content(fig)
+
+
+def test_figure_content_sees_data_labels_and_legends():
+    from matplotlib.figure import Figure
+
+    def figure(y, label="a", title="t"):
+        fig = Figure()
+        ax = fig.add_subplot()
+        ax.plot([0.0, 1.0], y, label=label)
+        ax.set_title(title)
+        ax.legend()
+        return fig
+
+    reference = _content(figure([0.0, 1.0]))
+    assert _content(figure([0.0, 1.0])) == reference
+    assert _content(figure([0.0, 2.0])) != reference
+    assert _content(figure([0.0, 1.0], label="b")) != reference
+    assert _content(figure([0.0, 1.0], title="u")) != reference
