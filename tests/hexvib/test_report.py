@@ -27,8 +27,10 @@ from modalid.errors import OutputPathError
 from modalid.io.uff import read_uff_frf
 from modalid.podtable import PodTable
 from modalid.report import browser
+from modalid.report.render import FigureRenderer
 
 DATE = "2031-07-04T09:30:00"
+PROVENANCE = {"date": DATE, "command": "pytest", "versions": {"hexvib": "test"}}
 SECTIONS = ("summary", "pods", "modes", "table3", "all-modes", "maps", "mode-shapes",
             "harmonic", "table4", "milling", "table5", "table6", "safe-map", "chatter",
             "outputs", "provenance", "table3-comparison", "table4-comparison",
@@ -43,15 +45,22 @@ def _study():
 
 
 @pytest.fixture(scope="module")
-def study():
-    return _study()
+def study(paper_study):
+    return paper_study  # computed once per session (conftest.py)
 
 
 @pytest.fixture(scope="module")
-def report_path(study, tmp_path_factory):
+def serial_report(study, tmp_path_factory):
+    """The report written through the reference (in-process) renderer, figures recorded."""
     folder = tmp_path_factory.mktemp("platform") / "out"  # created by the writer
-    return write_platform_report(study, folder, provenance={
-        "date": DATE, "command": "pytest", "versions": {"hexvib": "test"}})
+    with FigureRenderer(workers=0, record=True) as renderer:
+        path = write_platform_report(study, folder, provenance=PROVENANCE)
+    return path, renderer
+
+
+@pytest.fixture(scope="module")
+def report_path(serial_report):
+    return serial_report[0]
 
 
 @pytest.fixture(scope="module")
@@ -199,3 +208,22 @@ def test_report_renders_in_a_real_browser(report_path, tmp_path):
     assert browser.png_size(shot) == (1280, 1600)
     # a blank window compresses to a few kB; text, tables and a figure need far more
     assert shot.stat().st_size > 40_000
+
+
+def test_parallel_rendering_writes_the_same_files_and_figures(study, serial_report, tmp_path):
+    """Worker processes render the same figures as the reference path: same files, same data
+    bytes, the same content of every figure (data, axes, labels, legends), the same page
+    around the images."""
+    serial_path, serial = serial_report
+    with FigureRenderer(workers=2, record=True) as parallel:
+        path = write_platform_report(study, tmp_path / "out", provenance=PROVENANCE)
+    first, second = serial_path.parent, path.parent
+    assert sorted(p.name for p in first.iterdir()) == sorted(p.name for p in second.iterdir())
+    for name in (p.name for p in first.iterdir() if p.name != REPORT_NAME):
+        assert (first / name).read_bytes() == (second / name).read_bytes(), name
+    assert [f.name for f in parallel] == [f.name for f in serial]
+    assert len(serial.figures) == N_FIGURES
+    assert all(f.content is not None for f in serial)
+    assert [f.content for f in parallel] == [f.content for f in serial]
+    images = re.compile(r'src="data:image/png;base64,[^"]+"')
+    assert images.sub("", path.read_text()) == images.sub("", serial_path.read_text())

@@ -1,5 +1,11 @@
 """The main job on the bundled campaign (fast variant): outputs, report contents, re-runs,
-and a campaign that fails halfway."""
+and a campaign that fails halfway.
+
+The job itself runs once per session (``main_job`` in conftest.py). Re-running it whole and
+the failing campaign through the command line are slow tests; the default run checks the
+same properties on cheaper runs: a fresh identification written again, the platform data
+written again (a fresh study: test_report.py), and the failing campaign with a small study.
+"""
 
 import json
 import re
@@ -9,22 +15,35 @@ import numpy as np
 import pytest
 
 from hexvib.cli import main
+from hexvib.machining import PAPER_CONFIGURATIONS
+from hexvib.report import write_platform_data
 from hexvib.run import bundled_manifest, run_main_job
-from hexvib.study import StudySettings
+from hexvib.study import MillingSettings, StudySettings, WorkspaceGrid
+from modalid.campaign import run_campaign
+from modalid.io.results import write_campaign
+from modalid.manifest import read_manifest
+from modalid.report.render import FigureRenderer
 
 FAST = StudySettings(fast=True)
 DATA_SUFFIXES = (".json", ".csv")
 
 
-@pytest.fixture(scope="module")
-def job(tmp_path_factory):
-    out = tmp_path_factory.mktemp("reports")
-    return run_main_job(output=out, settings=FAST), out
+# a study of the same stages on fewer points: two configurations, coarse grids, no chatter
+SMALL = StudySettings(
+    configurations=(PAPER_CONFIGURATIONS[0], PAPER_CONFIGURATIONS[-1]),
+    workspace=WorkspaceGrid(heights=(0.710, 0.820, 0.930), payload_masses=(40.6, 90.6),
+                            xy=(-0.13, 0.0, 0.13)),
+    milling=MillingSettings(rpm=(200.0, 20000.0, 500.0), chatter=False))
 
 
-def _data_files(folder):
+@pytest.fixture
+def job(main_job):
+    return main_job
+
+
+def _data_files(folder, suffixes=DATA_SUFFIXES):
     return {p.relative_to(folder).as_posix(): p.read_bytes()
-            for p in sorted(folder.rglob("*")) if p.suffix in DATA_SUFFIXES}
+            for p in sorted(folder.rglob("*")) if p.suffix in suffixes}
 
 
 def test_main_job_writes_both_reports_and_the_data(job):
@@ -71,6 +90,7 @@ def test_platform_study_uses_the_identified_pod_table(job):
     assert "units" in modes
 
 
+@pytest.mark.slow
 def test_rerun_gives_byte_identical_data(job, tmp_path):
     _, out = job
     again = run_main_job(output=tmp_path, settings=FAST)
@@ -78,7 +98,21 @@ def test_rerun_gives_byte_identical_data(job, tmp_path):
     assert _data_files(tmp_path / "pod_campaign") == _data_files(out / "pod_campaign")
 
 
-def test_campaign_failing_halfway_still_reports_and_exits_nonzero(tmp_path, capsys):
+def test_fresh_identification_and_platform_data_equal_the_jobs_bytes(job, tmp_path):
+    """The job's data files are what the writers give for a fresh identification of the same
+    records and for the job's study (a fresh study gives the same bytes: test_report.py)."""
+    result, out = job
+    fresh = run_campaign(read_manifest(bundled_manifest()))
+    (tmp_path / "identification").mkdir()
+    write_campaign(fresh, tmp_path / "identification")
+    write_platform_data(result.study, tmp_path / "platform")
+    written = _data_files(tmp_path, suffixes=(*DATA_SUFFIXES, ".uff"))
+    job_files = _data_files(out / "pod_campaign", suffixes=(*DATA_SUFFIXES, ".uff"))
+    assert set(written) == set(job_files)
+    assert written == job_files
+
+
+def _failing_campaign(tmp_path):
     campaign = tmp_path / "campaign"
     shutil.copytree(bundled_manifest().parent, campaign)
     manifest = campaign / "manifest.toml"
@@ -86,14 +120,45 @@ def test_campaign_failing_halfway_still_reports_and_exits_nonzero(tmp_path, caps
     out = tmp_path / "reports"
     (out / "pod_campaign").mkdir(parents=True)
     (out / "pod_campaign" / "old.txt").write_text("earlier report")
-    assert main(["run", str(manifest), "--output", str(out), "--fast"]) == 1
-    folder = out / "pod_campaign"
+    return manifest, out
+
+
+def _check_failing_campaign_reports(folder):
     assert not (folder / "old.txt").exists()  # replaced whole, not mixed with the old one
     report = (folder / "identification" / "identification_report.html").read_text()
     assert "lost.uff" in report
     tests = json.loads((folder / "identification" / "campaign.json").read_text())["tests"]
     assert [t["status"] for t in tests] == ["ok", "failed", "ok"]
     assert (folder / "platform" / "platform_report.html").is_file()  # two tests suffice
+
+
+def test_campaign_failing_halfway_still_reports(tmp_path):
+    manifest, out = _failing_campaign(tmp_path)
+    with FigureRenderer(workers=2):
+        result = run_main_job(manifest, out, settings=SMALL)
+    assert not result.ok
+    assert result.study is not None
+    _check_failing_campaign_reports(out / "pod_campaign")
+
+
+def test_command_exits_nonzero_when_every_test_fails(tmp_path, capsys):
+    manifest, out = _failing_campaign(tmp_path)
+    text = manifest.read_text()
+    for name in ("pod_closed.uff", "pod_open.uff"):
+        text = text.replace(name, "lost.uff")
+    manifest.write_text(text)
+    assert main(["run", str(manifest), "--output", str(out), "--fast"]) == 1
+    tests = json.loads((out / "pod_campaign" / "identification" / "campaign.json")
+                       .read_text())["tests"]
+    assert [t["status"] for t in tests] == ["failed"] * 3
+    assert "incomplete" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_campaign_failing_halfway_still_reports_and_exits_nonzero(tmp_path, capsys):
+    manifest, out = _failing_campaign(tmp_path)
+    assert main(["run", str(manifest), "--output", str(out), "--fast"]) == 1
+    _check_failing_campaign_reports(out / "pod_campaign")
     assert "incomplete" in capsys.readouterr().err
 
 

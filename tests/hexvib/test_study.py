@@ -24,7 +24,6 @@ from hexvib.study import (
     PAPER_TABLES,
     TABLE3_ROWS,
     StudySettings,
-    run_platform_study,
 )
 from modalid.podtable import PodTable
 
@@ -33,18 +32,14 @@ STAGES = ("modes", "workspace maps", "harmonic response", "milling sweep", "chat
           "comparison")
 
 
-@pytest.fixture(scope="module")
-def calls():
-    return []
+@pytest.fixture
+def calls(paper_study_run):
+    return paper_study_run[1]
 
 
-@pytest.fixture(scope="module")
-def study(calls):
-    def progress(stage, done, total):
-        calls.append((stage, done, total))
-
-    return run_platform_study(PodTable.paper_table1(), settings=StudySettings(fast=True),
-                              progress=progress)
+@pytest.fixture
+def study(paper_study):
+    return paper_study  # computed once per session (conftest.py)
 
 
 def test_progress_reports_every_stage_to_completion(study, calls):
