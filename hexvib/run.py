@@ -30,8 +30,9 @@ from modalid.campaign import CampaignResult, run_campaign
 from modalid.io.atomic import atomic_directory
 from modalid.io.results import package_versions
 from modalid.manifest import read_manifest
+from modalid.report.figures import campaign_figures
 from modalid.report.html import HtmlReport
-from modalid.report.identification import write_campaign_outputs
+from modalid.report.identification import write_campaign_outputs, write_identification_report
 
 __all__ = ["MainJobResult", "bundled_manifest", "run_main_job"]
 
@@ -157,7 +158,8 @@ def run_main_job(
     inputs = [t.record for t in campaign.tests] + [campaign.path]
     with atomic_directory(folder, inputs=inputs) as temporary:
         (temporary / "identification").mkdir()
-        write_campaign_outputs(result, temporary / "identification")
+        write_campaign_outputs(result, temporary / "identification", report=False)
+        campaign_figures(result)  # with a FigureRenderer: rendered during the platform study
         if result.pod_table is not None:
             say("[2/3] platform study: Table 2 modes, workspace maps, Section 4 harmonic case, "
                 "milling sweeps")
@@ -169,6 +171,8 @@ def run_main_job(
                                   provenance={"pod table": "identification/pod_table.csv"})
         else:
             say(f"[2/3] platform study skipped: {result.pod_table_error}")
+        write_identification_report(
+            result, temporary / "identification" / "identification_report.html")
         seconds = time.perf_counter() - start
         _index(result, study, seconds).write(temporary / "index.html")
     return MainJobResult(folder, result, study, time.perf_counter() - start)
