@@ -221,7 +221,8 @@ def platform_figures(study: PlatformStudy, *, dpi: float = FIGURE_DPI
         ``"pods"``, ``"height"``, ``"payload"``, ``"xy"``, ``"mode-<i>"`` and ``"lobes-<i>"``
         for the :func:`sketched_configurations`, ``"harmonic"``, ``"ranges"``, ``"sweep"``
         (the :func:`most_affected_configuration`) and ``"safe"``: each a
-        :class:`~modalid.report.render.RenderedFigure` to pass to ``HtmlReport.figure``.
+        :class:`~modalid.report.render.RenderedFigure` to pass to ``HtmlReport.figure``
+        (PNG, the mode-shape sketches SVG).
     """
     renderer = active_renderer()
     milling = study.milling
@@ -253,7 +254,7 @@ def platform_figures(study: PlatformStudy, *, dpi: float = FIGURE_DPI
     for index in sketched_configurations(study):
         figures[f"mode-{index}"] = renderer.submit(
             _mode_figure, study.geometry, study.configurations[index], study.modes[index],
-            dpi=dpi)
+            dpi=dpi, format="svg")  # line sketches: 40 % of the PNG's size
     if milling.lobes is not None:
         depths: dict[str, float] = {}
         for cut in milling.conditions:

@@ -228,7 +228,8 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
                      "configuration.")
     sketch = sketched_configurations(study)
     for index in sketch:
-        report.figure(figures[f"mode-{index}"], "Mode shapes of configuration "
+        report.figure(figures[f"mode-{index}"], format=figures[f"mode-{index}"].format,
+                      caption="Mode shapes of configuration "
                       f"{study.configurations[index].number} "
                       f"({study.configurations[index].label})", dpi=_DPI)
 

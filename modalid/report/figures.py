@@ -93,7 +93,8 @@ def campaign_figures(result: CampaignResult, *, dpi: float = FIGURE_DPI
     dict
         ``"pods"`` (when there is a pod table) and, per test ``<id>`` with the data for it,
         ``"time-<id>"``, ``"frf-<id>"``, ``"chart-<id>"`` (MDOF fit) and ``"survey-<id>"``:
-        :class:`~modalid.report.render.RenderedFigure` objects for ``HtmlReport.figure``.
+        :class:`~modalid.report.render.RenderedFigure` objects for ``HtmlReport.figure``,
+        PNG except the time records (SVG: a few hundred points draw smaller as vectors).
     """
     renderer = active_renderer()
     figures: dict[str, RenderedFigure] = {}
@@ -103,7 +104,8 @@ def campaign_figures(result: CampaignResult, *, dpi: float = FIGURE_DPI
         key = test.spec.id
         if test.record is not None:
             figures[f"time-{key}"] = renderer.submit(plot_time_record, test.record,
-                                                     t_max=TIME_SHOWN, dpi=dpi)
+                                                     t_max=TIME_SHOWN, dpi=dpi,
+                                                     format="svg")  # half the PNG's size
         if test.frf is not None:
             figures[f"frf-{key}"] = renderer.submit(_frf_figure, test, dpi=dpi)
         if test.fit is not None and test.fit.chart is not None:

@@ -70,6 +70,7 @@ def _test_section(report: HtmlReport, test: TestResult, entry: dict[str, Any],
     )
     if test.record is not None:
         report.figure(figures[f"time-{spec.id}"], dpi=FIGURE_DPI,
+                      format=figures[f"time-{spec.id}"].format,
                       caption=f"Test {spec.id}: first 50 ms of the record")
     if test.frf is not None:
         report.figure(

@@ -12,7 +12,8 @@ Every speed trick of the reports' figures is here and nowhere else:
    with (:attr:`RenderedFigure.content`).
 2. **Identical specifications are rendered once** (the pod-table figure appears in both
    reports): a specification is keyed by the SHA-256 of its pickled bytes.
-3. **Lines cut to what the pixels show** (:func:`decimate_lines`): a line with many more
+3. **The layout solved once** (:func:`solve_layout_once`) instead of four times per image.
+4. **Lines cut to what the pixels show** (:func:`decimate_lines`): a line with many more
    points than its axes has pixel columns keeps, in each column, its first, lowest, highest
    and last point (all of them original points, in their order), so every peak and trough is
    drawn at its exact value and the segments between columns are the original ones.
@@ -54,7 +55,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = ["FigureRenderer", "RenderedFigure", "active_renderer", "decimate_lines",
-           "figure_content"]
+           "figure_content", "solve_layout_once"]
 
 ImageFormat = Literal["png", "svg"]
 _METADATA: Mapping[str, Mapping[str, None]] = types.MappingProxyType({
@@ -63,6 +64,7 @@ _METADATA: Mapping[str, Mapping[str, None]] = types.MappingProxyType({
 })
 """Image metadata per format: no software version, no date (identical input, identical bytes)."""
 
+_SVG_SALT = "modalid-report"
 _POINTS_PER_COLUMN = 4  # first, lowest, highest and last point of a pixel column
 _MIN_POINTS = 2000  # lines shorter than this are drawn as they are
 
@@ -248,13 +250,36 @@ def decimate_lines(fig: Figure, *, min_points: int = _MIN_POINTS) -> int:
 
 
 # -- rendering ---------------------------------------------------------------------------
+def solve_layout_once(fig: Figure) -> None:
+    """Run the figure's layout engine once, keep the positions it found, drop the engine.
+
+    ``savefig`` on a figure with a layout engine draws twice (a draw without output, so that
+    the layout sees the text sizes, then the real one), and a constrained layout is solved
+    in each, in two passes over every axes' ticks and labels. Solved once here at the output
+    resolution, the same positions serve the single draw ``savefig`` then makes.
+    """
+    from matplotlib import rc_context
+
+    engine = fig.get_layout_engine()
+    if engine is None:
+        return
+    engine.execute(fig)
+    with rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)
+
+
 def _render(spec: _Spec) -> tuple[bytes, str | None]:
     fig = spec.function(*spec.args, **dict(spec.kwargs))
     content = figure_content(fig) if spec.record else None
     fig.set_dpi(spec.dpi)
     decimate_lines(fig)
+    solve_layout_once(fig)
+    from matplotlib import rc_context
+
     buffer = io.BytesIO()
-    fig.savefig(buffer, format=spec.format, dpi=spec.dpi, metadata=dict(_METADATA[spec.format]))
+    with rc_context({"svg.hashsalt": _SVG_SALT}):  # SVG element ids: the same on every run
+        fig.savefig(buffer, format=spec.format, dpi=spec.dpi,
+                    metadata=dict(_METADATA[spec.format]))
     return buffer.getvalue(), content
 
 

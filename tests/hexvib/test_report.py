@@ -84,9 +84,14 @@ def test_figures_are_embedded_and_nothing_is_referenced(page):
     sources = re.findall(r'<img [^>]*src="([^"]+)"', page)
     assert len(sources) == N_FIGURES
     for source in sources:
-        assert source.startswith("data:image/png;base64,")
-        data = base64.b64decode(source.split(",", 1)[1], validate=True)
-        assert data[:8] == b"\x89PNG\r\n\x1a\n"
+        mime, payload = source.split(",", 1)
+        data = base64.b64decode(payload, validate=True)
+        if mime == "data:image/svg+xml;base64":  # the mode-shape sketches
+            assert data.startswith(b"<?xml") and b"<svg" in data[:1000]
+        else:
+            assert mime == "data:image/png;base64"
+            assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sum(s.startswith("data:image/svg+xml") for s in sources) == 2
     # no external reference of any kind: only data: URIs and in-page anchors
     for attribute in re.findall(r'(?:src|href|srcset|poster)="([^"]*)"', page):
         assert attribute.startswith(("data:", "#")), attribute
@@ -225,5 +230,5 @@ def test_parallel_rendering_writes_the_same_files_and_figures(study, serial_repo
     assert len(serial.figures) == N_FIGURES
     assert all(f.content is not None for f in serial)
     assert [f.content for f in parallel] == [f.content for f in serial]
-    images = re.compile(r'src="data:image/png;base64,[^"]+"')
+    images = re.compile(r'src="data:image/[a-z+]+;base64,[^"]+"')
     assert images.sub("", path.read_text()) == images.sub("", serial_path.read_text())
