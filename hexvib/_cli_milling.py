@@ -287,6 +287,8 @@ def _run_map(args: argparse.Namespace) -> int:
         configurations = [PAPER_CONFIGURATIONS[n - 1] for n in (args.config or range(1, 7))]
     dynamics, inputs = _dynamics(args, configurations)
     sweep = sweep_spindle_speed(dynamics, operations, tuple(args.rpm))
+    if args.output is not None:
+        plot_milling.start_sweep_figures(sweep)  # rendered while the chatter limits compute
     table = resonance_table(dynamics, operations, (args.rpm[0], args.rpm[1]))
     chatter = None
     lobes = None

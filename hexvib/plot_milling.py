@@ -24,7 +24,8 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = ["MAP_DPI", "map_figures", "one_configuration", "plot_cutting_forces",
-           "plot_machining_map", "plot_spindle_sweep", "plot_stability_lobes"]
+           "plot_machining_map", "plot_spindle_sweep", "plot_stability_lobes",
+           "start_sweep_figures"]
 
 _MICRO = 1e6
 _CUT_STYLES = {"roughing": ("tab:red", "--"), "finishing": ("tab:blue", "-.")}
@@ -189,6 +190,15 @@ def one_configuration(sweep: SpindleSweep, configuration: int,
 def _lobes_figure(lobes: StabilityLobes, speeds: NDArray[np.float64],
                   depths: dict[str, float]) -> Figure:
     return plot_stability_lobes(lobes, speeds, axial_depths=depths)
+
+
+def start_sweep_figures(sweep: SpindleSweep) -> None:
+    """Submit the ``sweep_<c>.png`` figures of :func:`map_figures` to the active renderer now,
+    so that they render while the rest of the map is computed (:func:`map_figures` then finds
+    them by their specification)."""
+    renderer = active_renderer()
+    for c in range(len(sweep.configurations)):
+        renderer.submit(plot_spindle_sweep, one_configuration(sweep, c), dpi=MAP_DPI)
 
 
 def map_figures(sweep: SpindleSweep, lobes: Sequence[Sequence[StabilityLobes]] | None,
