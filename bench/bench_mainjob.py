@@ -17,7 +17,9 @@ campaign and the default map:
 
 The target ratio is whole command / computation alone (identification + platform study for
 ``run``, the map computation for ``map``): at most 1.5. Wall times [s]; the machine is shared,
-so rounds are interleaved and the best of each stage is kept. Numbers recorded in
+so rounds are interleaved and the best of each stage is kept; the CPU time of each stage
+(this process and the worker processes and commands it waited for) is printed beside it, a
+measure of the work that a loaded machine does not distort as much. Numbers recorded in
 ``bench/README.md``.
 """
 
@@ -28,6 +30,7 @@ import contextlib
 import io
 import os
 import platform
+import resource
 import shutil
 import subprocess
 import sys
@@ -59,11 +62,25 @@ from modalid.report.figures import campaign_figures
 from modalid.report.identification import write_identification_report
 from modalid.report.render import FigureRenderer
 
+CPU: dict[str, float] = {}
+"""CPU time [s] of the last run of each stage: this process and every child it waited for
+(worker processes, commands), user + system."""
 
-def _timed(function: Callable[[], Any]) -> tuple[float, Any]:
+
+def _cpu() -> float:
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def _timed(function: Callable[[], Any], stage: str | None = None) -> tuple[float, Any]:
+    cpu = _cpu()
     start = time.perf_counter()
     value = function()
-    return time.perf_counter() - start, value
+    wall = time.perf_counter() - start
+    if stage is not None:
+        CPU[stage] = _cpu() - cpu
+    return wall, value
 
 
 def _render_all(figures: dict[str, Any]) -> None:
@@ -71,21 +88,21 @@ def _render_all(figures: dict[str, Any]) -> None:
         figure.image  # noqa: B018  (waits for the image)
 
 
-def _command(argv: list[str]) -> float:
+def _command(argv: list[str], stage: str) -> float:
     env = dict(os.environ, MPLBACKEND="Agg")
-    start = time.perf_counter()
-    subprocess.run(argv, check=False, env=env, stdout=subprocess.DEVNULL,
-                   stderr=subprocess.DEVNULL)
-    return time.perf_counter() - start
+    wall, _ = _timed(lambda: subprocess.run(argv, check=False, env=env,
+                                            stdout=subprocess.DEVNULL,
+                                            stderr=subprocess.DEVNULL), stage)
+    return wall
 
 
 def run_round(settings: StudySettings, scratch: Path) -> dict[str, float]:
     """One round of ``hexvib run``'s stages; wall times [s]."""
     times: dict[str, float] = {}
     campaign = read_manifest(bundled_manifest())
-    times["identification"], result = _timed(lambda: run_campaign(campaign))
+    times["identification"], result = _timed(lambda: run_campaign(campaign), "identification")
     times["platform study"], study = _timed(
-        lambda: run_platform_study(result.pod_table, settings=settings))
+        lambda: run_platform_study(result.pod_table, settings=settings), "platform study")
 
     def serial() -> None:
         with FigureRenderer(workers=0):
@@ -95,22 +112,24 @@ def run_round(settings: StudySettings, scratch: Path) -> dict[str, float]:
         with FigureRenderer():
             _render_all({**campaign_figures(result), **platform_figures(study)})
 
-    times["figures, serial"], _ = _timed(serial)
-    times["figures, workers"], _ = _timed(parallel)
+    times["figures, serial"], _ = _timed(serial, "figures, serial")
+    times["figures, workers"], _ = _timed(parallel, "figures, workers")
     folder = scratch / "stages"
     shutil.rmtree(folder, ignore_errors=True)
     (folder / "identification").mkdir(parents=True)
     times["data files"], _ = _timed(lambda: (write_campaign(result, folder / "identification"),
-                                             write_platform_data(study, folder / "platform")))
+                                             write_platform_data(study, folder / "platform")),
+                                    "data files")
     with FigureRenderer():
         _render_all({**campaign_figures(result), **platform_figures(study)})  # cached below
         times["HTML + data files, figures rendered"], _ = _timed(lambda: (
             write_identification_report(result, folder / "identification" / "report.html"),
-            write_platform_report(study, folder / "platform", provenance={})))
+            write_platform_report(study, folder / "platform", provenance={})),
+            "HTML + data files, figures rendered")
     argv = [shutil.which("hexvib") or "hexvib", "run", "--output", str(scratch / "run")]
     if settings.fast:
         argv.append("--fast")
-    times["hexvib run (command)"] = _command(argv)
+    times["hexvib run (command)"] = _command(argv, "hexvib run (command)")
     return times
 
 
@@ -122,7 +141,8 @@ def map_round(scratch: Path) -> dict[str, float]:
         with contextlib.redirect_stdout(io.StringIO()):
             hexvib_main(["map", "--json"])
 
-    times["computation (map --json, in process)"], _ = _timed(compute)
+    times["computation (map --json, in process)"], _ = _timed(
+        compute, "computation (map --json, in process)")
     args = build_parser().parse_args(["map"])
     operations = [_operation_condition(op, direction) for op, direction in PAPER_OPERATIONS]
     dynamics, _ = _dynamics(args, list(PAPER_CONFIGURATIONS))
@@ -137,12 +157,13 @@ def map_round(scratch: Path) -> dict[str, float]:
                                                       scratch):
                 figure.image  # noqa: B018
 
-    times["figures, serial"], _ = _timed(lambda: figures(0))
-    times["figures, workers"], _ = _timed(lambda: figures(None))
+    times["map figures, serial"], _ = _timed(lambda: figures(0), "map figures, serial")
+    times["map figures, workers"], _ = _timed(lambda: figures(None), "map figures, workers")
     hexvib = shutil.which("hexvib") or "hexvib"
-    times["hexvib map --json (command, no files)"] = _command([hexvib, "map", "--json"])
+    times["hexvib map --json (command, no files)"] = _command(
+        [hexvib, "map", "--json"], "hexvib map --json (command, no files)")
     times["hexvib map --output (command)"] = _command(
-        [hexvib, "map", "--output", str(scratch / "map")])
+        [hexvib, "map", "--output", str(scratch / "map")], "hexvib map --output (command)")
     return times
 
 
@@ -165,19 +186,27 @@ def main() -> None:
             maps.append(map_round(Path(scratch)))
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
     run, map_ = _best(runs), _best(maps)
-    print("\nhexvib run" + (" --fast" if args.fast else "") + ", best of each stage [s]:")
+    print("\nhexvib run" + (" --fast" if args.fast else "") + ", best wall time of each stage "
+          "[s], CPU time of the last round [s]:")
     for key, value in run.items():
-        print(f"  {key:<40} {value:7.2f}")
+        print(f"  {key:<40} {value:7.2f}  cpu {CPU[key]:7.2f}")
     computation = run["identification"] + run["platform study"]
     print(f"  whole command / computation alone: {run['hexvib run (command)']:.2f} / "
           f"{computation:.2f} = {run['hexvib run (command)'] / computation:.2f} (target 1.5)")
-    print("\nhexvib map, best of each stage [s]:")
+    cpu = CPU["identification"] + CPU["platform study"]
+    print(f"  CPU time, whole command / computation: {CPU['hexvib run (command)']:.2f} / "
+          f"{cpu:.2f} = {CPU['hexvib run (command)'] / cpu:.2f}")
+    print("\nhexvib map, best wall time of each stage [s], CPU time of the last round [s]:")
     for key, value in map_.items():
-        print(f"  {key:<40} {value:7.2f}")
+        print(f"  {key:<40} {value:7.2f}  cpu {CPU[key]:7.2f}")
     computation = map_["computation (map --json, in process)"]
     whole = map_["hexvib map --output (command)"]
     print(f"  whole command / computation alone: {whole:.2f} / {computation:.2f} = "
           f"{whole / computation:.2f} (target 1.5)")
+    cpu_whole = CPU["hexvib map --output (command)"]
+    cpu = CPU["computation (map --json, in process)"]
+    print(f"  CPU time, whole command / computation: {cpu_whole:.2f} / {cpu:.2f} = "
+          f"{cpu_whole / cpu:.2f}")
 
 
 if __name__ == "__main__":
