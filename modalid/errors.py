@@ -19,6 +19,7 @@ __all__ = [
     "ModalidWarning",
     "OutputPathError",
     "PodTableError",
+    "SettingError",
     "UnitError",
 ]
 
@@ -108,3 +109,7 @@ class LowCoherenceWarning(ModalidWarning):
 
 class ClippedChannelWarning(ModalidWarning):
     """A channel shows flat tops at its extreme values (clipping) and is used anyway."""
+
+
+class SettingError(ModalidError, ValueError):
+    """An environment setting has a value the package cannot use (the variable is named)."""

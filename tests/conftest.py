@@ -1,4 +1,5 @@
-"""Shared fixtures: a seeded random generator, headless matplotlib."""
+"""Shared fixtures: a seeded random generator, headless matplotlib, figures rendered in the
+test process."""
 
 import os
 
@@ -6,6 +7,9 @@ import numpy as np
 import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+# report figures render in the test process (the commands' default is one worker process per
+# CPU); the tests of the parallel path ask for workers explicitly
+os.environ.setdefault("MODALID_FIGURE_WORKERS", "0")
 
 
 @pytest.fixture

@@ -5,7 +5,9 @@ Every speed trick of the reports' figures is here and nowhere else:
 1. **Worker processes.** A figure is described by a picklable specification: a module-level
    plotting function and its arguments (result objects or arrays). :class:`FigureRenderer`
    renders the specifications in a :class:`concurrent.futures.ProcessPoolExecutor` with the
-   ``spawn`` context (a fresh interpreter: matplotlib is not fork-safe once it has drawn), so
+   ``forkserver`` context (``spawn`` where there is none): the workers fork from a fresh
+   interpreter that has imported numpy and matplotlib once, never from the caller, whose
+   threads and matplotlib state a fork would copy half-way, so
    the calling process goes on computing or writing data files meanwhile, and the figures of
    a report render side by side on the machine's cores. ``workers=0`` renders in the calling
    process, one figure at a time: the reference path, which tests compare the parallel path
@@ -43,12 +45,15 @@ import types
 from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass, field
-from multiprocessing import get_context
+from multiprocessing import get_all_start_methods, get_context
+from multiprocessing.context import BaseContext
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
+
+from modalid.errors import SettingError
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -287,6 +292,21 @@ def _render_pickled(payload: bytes) -> tuple[bytes, str | None]:
     return _render(pickle.loads(payload))
 
 
+_PRELOAD = ("numpy", "matplotlib.figure", "matplotlib.backends.backend_agg", "modalid.plot",
+            "modalid.report.render")
+"""Modules the fork server imports once; every worker forked from it starts with them."""
+
+
+def _context() -> BaseContext:
+    """'forkserver' where the platform has it (a fresh interpreter that imports
+    :data:`_PRELOAD` once and forks the workers from itself), else 'spawn'."""
+    if "forkserver" not in get_all_start_methods():
+        return get_context("spawn")
+    context = get_context("forkserver")
+    context.set_forkserver_preload(list(_PRELOAD))
+    return context
+
+
 def _warm_up() -> None:
     """Import what rendering needs, so that the first figure does not pay for it."""
     import matplotlib.backends.backend_agg
@@ -350,6 +370,27 @@ class RenderedFigure:
             fname.write(self.image)
 
 
+WORKERS_VARIABLE = "MODALID_FIGURE_WORKERS"
+"""Environment variable setting the default number of worker processes (0: render in the
+calling process)."""
+
+
+def _default_workers() -> int:
+    text = os.environ.get(WORKERS_VARIABLE, "").strip()
+    if text:
+        try:
+            value = int(text)
+        except ValueError:
+            value = -1
+        if value < 0:
+            raise SettingError(f"{WORKERS_VARIABLE}={text!r}: expected a whole number >= 0 "
+                               "(0 renders the figures in the calling process)")
+        return value
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
 _ACTIVE: contextvars.ContextVar[FigureRenderer | None] = contextvars.ContextVar(
     "modalid_figure_renderer", default=None)
 
@@ -361,7 +402,8 @@ class FigureRenderer:
     ----------
     workers : int, optional
         Worker processes; ``0`` renders in the calling process when an image is asked for
-        (the reference path). Default: the CPUs this process may run on.
+        (the reference path). Default: :data:`WORKERS_VARIABLE` when set, else the CPUs this
+        process may run on.
     record : bool
         Also compute :func:`figure_content` of every figure (for tests).
 
@@ -376,8 +418,7 @@ class FigureRenderer:
 
     def __init__(self, workers: int | None = None, *, record: bool = False) -> None:
         if workers is None:
-            workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
-                else (os.cpu_count() or 1)
+            workers = _default_workers()
         if workers < 0:
             raise ValueError(f"workers must be >= 0, got {workers}")
         self.workers = int(workers)
@@ -390,7 +431,7 @@ class FigureRenderer:
 
     def __enter__(self) -> FigureRenderer:
         if self.workers > 0 and self._pool is None:
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=get_context("spawn"))
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=_context())
             # the pool starts one process per task while none is idle: these tasks start all
             # of them now, with the caller's main module out of sight, so that a worker does
             # not re-run a script that lacks an ``if __name__ == "__main__":`` guard

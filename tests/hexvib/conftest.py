@@ -6,7 +6,6 @@ import pytest
 from hexvib.run import run_main_job
 from hexvib.study import StudySettings, run_platform_study
 from modalid.podtable import PodTable
-from modalid.report.render import FigureRenderer
 
 FAST = StudySettings(fast=True)
 
@@ -28,9 +27,6 @@ def paper_study(paper_study_run):
 
 @pytest.fixture(scope="session")
 def main_job(tmp_path_factory):
-    """``hexvib run --fast`` on the bundled campaign, figures rendered in worker processes as
-    the command does: (MainJobResult, output folder)."""
+    """``hexvib run --fast`` on the bundled campaign: (MainJobResult, output folder)."""
     out = tmp_path_factory.mktemp("reports")
-    with FigureRenderer(workers=2):
-        result = run_main_job(output=out, settings=FAST)
-    return result, out
+    return run_main_job(output=out, settings=FAST), out

@@ -22,7 +22,6 @@ from hexvib.study import MillingSettings, StudySettings, WorkspaceGrid
 from modalid.campaign import run_campaign
 from modalid.io.results import write_campaign
 from modalid.manifest import read_manifest
-from modalid.report.render import FigureRenderer
 
 FAST = StudySettings(fast=True)
 DATA_SUFFIXES = (".json", ".csv")
@@ -134,8 +133,7 @@ def _check_failing_campaign_reports(folder):
 
 def test_campaign_failing_halfway_still_reports(tmp_path):
     manifest, out = _failing_campaign(tmp_path)
-    with FigureRenderer(workers=2):
-        result = run_main_job(manifest, out, settings=SMALL)
+    result = run_main_job(manifest, out, settings=SMALL)
     assert not result.ok
     assert result.study is not None
     _check_failing_campaign_reports(out / "pod_campaign")

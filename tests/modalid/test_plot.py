@@ -376,3 +376,37 @@ def test_figure_content_sees_data_labels_and_legends():
     assert _content(figure([0.0, 2.0])) != reference
     assert _content(figure([0.0, 1.0], label="b")) != reference
     assert _content(figure([0.0, 1.0], title="u")) != reference
+
+
+def test_workers_never_rerun_a_script_without_a_main_guard(tmp_path):
+    """A worker process starts without the caller's main module: a script that renders
+    figures at top level, with no ``if __name__ == "__main__":``, runs its body once."""
+    log = tmp_path / "runs.txt"
+    script = tmp_path / "unguarded.py"
+    script.write_text(
+        "from modalid.plot import plot_pod_table\n"
+        "from modalid.podtable import PodTable\n"
+        "from modalid.report.render import FigureRenderer\n"
+        f"with open({str(log)!r}, 'a') as f:\n"
+        "    f.write('ran\\n')\n"
+        "with FigureRenderer(workers=1) as renderer:\n"
+        "    image = renderer.submit(plot_pod_table, PodTable.paper_table1(), dpi=30).image\n"
+        "print(image[:8] == b'\\x89PNG\\r\\n\\x1a\\n')\n")
+    result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                            check=False, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "True"
+    assert log.read_text() == "ran\n"
+
+
+def test_bad_worker_setting_is_a_one_line_error(monkeypatch, capsys):
+    from hexvib.cli import main
+    from modalid.errors import SettingError
+    from modalid.report.render import WORKERS_VARIABLE, FigureRenderer
+
+    monkeypatch.setenv(WORKERS_VARIABLE, "two")
+    with pytest.raises(SettingError, match="MODALID_FIGURE_WORKERS='two'"):
+        FigureRenderer()
+    assert main(["run", "--fast", "--output", "/nonexistent/never"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("hexvib: error: MODALID_FIGURE_WORKERS='two'")
