@@ -18,8 +18,8 @@ campaign and the default map:
 The target ratio is whole command / computation alone (identification + platform study for
 ``run``, the map computation for ``map``): at most 1.5. Wall times [s]; the machine is shared,
 so rounds are interleaved and the best of each stage is kept; the CPU time of each stage
-(this process and the worker processes and commands it waited for) is printed beside it, a
-measure of the work that a loaded machine does not distort as much. Numbers recorded in
+that runs in this process is printed beside it, a measure of the work that a loaded machine
+distorts less. Numbers recorded in
 ``bench/README.md``.
 """
 
@@ -63,14 +63,14 @@ from modalid.report.identification import write_identification_report
 from modalid.report.render import FigureRenderer
 
 CPU: dict[str, float] = {}
-"""CPU time [s] of the last run of each stage: this process and every child it waited for
-(worker processes, commands), user + system."""
+"""CPU time [s] of the last run of each stage that runs in this process, user + system (the
+figure workers fork from a fork server this process does not wait for, so their time and the
+commands' cannot be counted the same way)."""
 
 
 def _cpu() -> float:
     own = resource.getrusage(resource.RUSAGE_SELF)
-    children = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+    return own.ru_utime + own.ru_stime
 
 
 def _timed(function: Callable[[], Any], stage: str | None = None) -> tuple[float, Any]:
@@ -92,7 +92,7 @@ def _command(argv: list[str], stage: str) -> float:
     env = dict(os.environ, MPLBACKEND="Agg")
     wall, _ = _timed(lambda: subprocess.run(argv, check=False, env=env,
                                             stdout=subprocess.DEVNULL,
-                                            stderr=subprocess.DEVNULL), stage)
+                                            stderr=subprocess.DEVNULL))
     return wall
 
 
@@ -113,7 +113,7 @@ def run_round(settings: StudySettings, scratch: Path) -> dict[str, float]:
             _render_all({**campaign_figures(result), **platform_figures(study)})
 
     times["figures, serial"], _ = _timed(serial, "figures, serial")
-    times["figures, workers"], _ = _timed(parallel, "figures, workers")
+    times["figures, workers"], _ = _timed(parallel)
     folder = scratch / "stages"
     shutil.rmtree(folder, ignore_errors=True)
     (folder / "identification").mkdir(parents=True)
@@ -158,7 +158,7 @@ def map_round(scratch: Path) -> dict[str, float]:
                 figure.image  # noqa: B018
 
     times["map figures, serial"], _ = _timed(lambda: figures(0), "map figures, serial")
-    times["map figures, workers"], _ = _timed(lambda: figures(None), "map figures, workers")
+    times["map figures, workers"], _ = _timed(lambda: figures(None))
     hexvib = shutil.which("hexvib") or "hexvib"
     times["hexvib map --json (command, no files)"] = _command(
         [hexvib, "map", "--json"], "hexvib map --json (command, no files)")
@@ -189,24 +189,23 @@ def main() -> None:
     print("\nhexvib run" + (" --fast" if args.fast else "") + ", best wall time of each stage "
           "[s], CPU time of the last round [s]:")
     for key, value in run.items():
-        print(f"  {key:<40} {value:7.2f}  cpu {CPU[key]:7.2f}")
+        print(f"  {key:<40} {value:7.2f}" + (f"  cpu {CPU[key]:7.2f}" if key in CPU else ""))
     computation = run["identification"] + run["platform study"]
     print(f"  whole command / computation alone: {run['hexvib run (command)']:.2f} / "
           f"{computation:.2f} = {run['hexvib run (command)'] / computation:.2f} (target 1.5)")
     cpu = CPU["identification"] + CPU["platform study"]
-    print(f"  CPU time, whole command / computation: {CPU['hexvib run (command)']:.2f} / "
-          f"{cpu:.2f} = {CPU['hexvib run (command)'] / cpu:.2f}")
+    print(f"  CPU time, figures serial / computation: {CPU['figures, serial']:.2f} / "
+          f"{cpu:.2f} = {CPU['figures, serial'] / cpu:.2f}")
     print("\nhexvib map, best wall time of each stage [s], CPU time of the last round [s]:")
     for key, value in map_.items():
-        print(f"  {key:<40} {value:7.2f}  cpu {CPU[key]:7.2f}")
+        print(f"  {key:<40} {value:7.2f}" + (f"  cpu {CPU[key]:7.2f}" if key in CPU else ""))
     computation = map_["computation (map --json, in process)"]
     whole = map_["hexvib map --output (command)"]
     print(f"  whole command / computation alone: {whole:.2f} / {computation:.2f} = "
           f"{whole / computation:.2f} (target 1.5)")
-    cpu_whole = CPU["hexvib map --output (command)"]
     cpu = CPU["computation (map --json, in process)"]
-    print(f"  CPU time, whole command / computation: {cpu_whole:.2f} / {cpu:.2f} = "
-          f"{cpu_whole / cpu:.2f}")
+    print(f"  CPU time, figures serial / computation: {CPU['map figures, serial']:.2f} / "
+          f"{cpu:.2f} = {CPU['map figures, serial'] / cpu:.2f}")
 
 
 if __name__ == "__main__":
