@@ -109,7 +109,7 @@ def run_round(settings: StudySettings, scratch: Path) -> dict[str, float]:
             _render_all({**campaign_figures(result), **platform_figures(study)})
 
     def parallel() -> None:
-        with FigureRenderer():
+        with FigureRenderer(preload=("hexvib.report.figures", "modalid.report.figures")):
             _render_all({**campaign_figures(result), **platform_figures(study)})
 
     times["figures, serial"], _ = _timed(serial, "figures, serial")
@@ -152,7 +152,7 @@ def map_round(scratch: Path) -> dict[str, float]:
                                   axial_depth=[c.axial_depth for c in operations])
 
     def figures(workers: int | None) -> None:
-        with FigureRenderer(workers=workers):
+        with FigureRenderer(workers=workers, preload=("hexvib.plot_milling",)):
             for _, figure in plot_milling.map_figures(sweep, lobes, safe_map, operations,
                                                       scratch):
                 figure.image  # noqa: B018

@@ -259,7 +259,8 @@ def _run_map_rendering(args: argparse.Namespace) -> int:
     from modalid.report.render import FigureRenderer
 
     # with --output, the figures render in worker processes, started while the map computes
-    with FigureRenderer(workers=None if args.output is not None else 0):
+    with FigureRenderer(workers=None if args.output is not None else 0,
+                        preload=("hexvib.plot_milling",)):
         return _run_map(args)
 
 

@@ -421,7 +421,8 @@ def _run_main(args: argparse.Namespace) -> int:
     from hexvib.study import StudySettings
     from modalid.report.render import FigureRenderer
 
-    with FigureRenderer():  # the reports' figures render in worker processes
+    # the reports' figures render in worker processes
+    with FigureRenderer(preload=("hexvib.report.figures", "modalid.report.figures")):
         result = run_main_job(args.manifest, args.output,
                               settings=StudySettings(fast=args.fast), log=print,
                               progress=_progress_bar())

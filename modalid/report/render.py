@@ -42,7 +42,7 @@ import os
 import pickle
 import sys
 import types
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from multiprocessing import get_all_start_methods, get_context
@@ -297,20 +297,24 @@ _PRELOAD = ("numpy", "matplotlib.figure", "matplotlib.backends.backend_agg", "mo
 """Modules the fork server imports once; every worker forked from it starts with them."""
 
 
-def _context() -> BaseContext:
+def _context(preload: Sequence[str]) -> BaseContext:
     """'forkserver' where the platform has it (a fresh interpreter that imports
-    :data:`_PRELOAD` once and forks the workers from itself), else 'spawn'."""
+    :data:`_PRELOAD` and ``preload`` once and forks the workers from itself), else 'spawn'.
+    The preload list is multiprocessing's, for the fork server it starts first."""
     if "forkserver" not in get_all_start_methods():
         return get_context("spawn")
     context = get_context("forkserver")
-    context.set_forkserver_preload(list(_PRELOAD))
+    context.set_forkserver_preload([*_PRELOAD, *preload])
     return context
 
 
 def _warm_up() -> None:
-    """Import what rendering needs, so that the first figure does not pay for it."""
-    import matplotlib.backends.backend_agg
-    import matplotlib.figure  # noqa: F401
+    """Load what the first figure would otherwise pay for: the Agg backend and the font."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(1.0, 1.0))
+    fig.text(0.5, 0.5, "0")
+    fig.savefig(io.BytesIO(), format="png", dpi=10)
 
 
 @dataclass(eq=False)
@@ -406,6 +410,9 @@ class FigureRenderer:
         process may run on.
     record : bool
         Also compute :func:`figure_content` of every figure (for tests).
+    preload : sequence of str
+        Modules holding the plotting functions, imported once by the fork server the
+        workers start from (when this is the first renderer of the process).
 
     Notes
     -----
@@ -416,13 +423,15 @@ class FigureRenderer:
     module, so plotting functions must live in an importable module.
     """
 
-    def __init__(self, workers: int | None = None, *, record: bool = False) -> None:
+    def __init__(self, workers: int | None = None, *, record: bool = False,
+                 preload: Sequence[str] = ()) -> None:
         if workers is None:
             workers = _default_workers()
         if workers < 0:
             raise ValueError(f"workers must be >= 0, got {workers}")
         self.workers = int(workers)
         self.record = bool(record)
+        self.preload = tuple(preload)
         self._pool: ProcessPoolExecutor | None = None
         self._done: dict[str, RenderedFigure] = {}
         self._token: contextvars.Token[FigureRenderer | None] | None = None
@@ -431,7 +440,7 @@ class FigureRenderer:
 
     def __enter__(self) -> FigureRenderer:
         if self.workers > 0 and self._pool is None:
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=_context())
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=_context(self.preload))
             # the pool starts one process per task while none is idle: these tasks start all
             # of them now, with the caller's main module out of sight, so that a worker does
             # not re-run a script that lacks an ``if __name__ == "__main__":`` guard
