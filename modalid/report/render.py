@@ -6,15 +6,16 @@ Every speed trick of the reports' figures is here and nowhere else:
    plotting function and its arguments (result objects or arrays). :class:`FigureRenderer`
    renders the specifications in a :class:`concurrent.futures.ProcessPoolExecutor` with the
    ``forkserver`` context (``spawn`` where there is none): the workers fork from a fresh
-   interpreter that has imported numpy and matplotlib once, never from the caller, whose
-   threads and matplotlib state a fork would copy half-way, so
-   the calling process goes on computing or writing data files meanwhile, and the figures of
-   a report render side by side on the machine's cores. ``workers=0`` renders in the calling
-   process, one figure at a time: the reference path, which tests compare the parallel path
-   with (:attr:`RenderedFigure.content`).
+   interpreter that imported numpy and matplotlib once, never from the caller (a fork would
+   copy its threads and matplotlib state half-way). The calling process goes on computing
+   or writing data files meanwhile, and a report's figures render side by side on the
+   machine's cores. ``workers=0`` renders in the calling process, one figure at a time: the
+   reference path, which tests compare the parallel path with
+   (:attr:`RenderedFigure.content`).
 2. **Identical specifications are rendered once** (the pod-table figure appears in both
    reports): a specification is keyed by the SHA-256 of its pickled bytes.
-3. **The layout solved once** (:func:`solve_layout_once`) instead of four times per image.
+3. **The layout solved once** (:func:`solve_layout_once`), not in each of the two draws
+   ``savefig`` makes.
 4. **Lines cut to what the pixels show** (:func:`decimate_lines`): a line with many more
    points than its axes has pixel columns keeps, in each column, its first, lowest, highest
    and last point (all of them original points, in their order), so every peak and trough is
@@ -26,10 +27,14 @@ in either path.
 
 Examples
 --------
->>> from modalid.report.render import FigureRenderer
->>> with FigureRenderer(workers=0) as renderer:          # doctest: +SKIP
-...     pending = renderer.submit(plot_pod_table, table, dpi=100)
-...     report.figure(pending, "Pod table", dpi=100)
+>>> from modalid.plot import plot_pod_table
+>>> from modalid.podtable import PodTable
+>>> with FigureRenderer(workers=0) as renderer:
+...     pending = renderer.submit(plot_pod_table, PodTable.paper_table1(), dpi=50)
+...     pending.image[:4]
+b'\\x89PNG'
+
+``pending`` goes where a Figure would: ``HtmlReport.figure(pending, caption, dpi=50)``.
 """
 
 from __future__ import annotations
@@ -159,8 +164,7 @@ def figure_content(fig: Figure) -> str:
         the figure's title and legends. Two figures with the same digest show the same
         things, wherever each element is placed on the page.
     """
-    items: list[Any] = [fig.get_size_inches().tolist(),
-                        None if fig._suptitle is None else fig._suptitle.get_text()]
+    items: list[Any] = [fig.get_size_inches().tolist(), fig.get_suptitle()]
     items += [(legend.get_title().get_text(), [t.get_text() for t in legend.get_texts()])
               for legend in fig.legends]
     items += [_axes_content(ax) for ax in fig.axes]
