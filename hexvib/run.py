@@ -37,7 +37,8 @@ from modalid.errors import ModalidError
 from modalid.io.atomic import atomic_directory, check_output_folder
 from modalid.manifest import read_manifest
 from modalid.podtable import PodTable
-from modalid.report.identification import write_campaign_outputs
+from modalid.report.figures import campaign_figures
+from modalid.report.identification import write_campaign_outputs, write_identification_report
 
 __all__ = ["MainJobResult", "bundled_manifest", "run_main_job"]
 
@@ -138,6 +139,8 @@ def run_main_job(
     study = None
     with atomic_directory(folder, inputs=inputs) as temporary:
         (temporary / "identification").mkdir()
+        written = write_campaign_outputs(result, temporary / "identification", report=False)
+        campaign_figures(result)  # with a FigureRenderer: rendered during the platform study
         pods, why = _study_pods(result, constant_pods)
         if pods is not None:
             say("[2/3] platform study: Table 2 modes, workspace maps, Section 4 harmonic case, "
@@ -147,8 +150,10 @@ def run_main_job(
                                            progress=progress)
             except (HexvibError, ModalidError) as err:
                 why = f"platform study failed: {' '.join(str(err).split())}"
-        write_campaign_outputs(result, temporary / "identification",
-                               nav=subreport_nav("identification", platform=study is not None))
+        write_identification_report(
+            result, temporary / "identification" / "identification_report.html",
+            nav=subreport_nav("identification", platform=study is not None),
+            files={path.name for path in written})
         if study is not None:
             for note in study.coverage_notes():
                 say(f"      {note}")

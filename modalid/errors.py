@@ -21,6 +21,7 @@ __all__ = [
     "OutputPathError",
     "PodTableError",
     "PodTableOrderWarning",
+    "SettingError",
     "UnitError",
 ]
 
@@ -135,3 +136,7 @@ class ClippedChannelWarning(ModalidWarning):
 
 class CommandLineError(ModalidError, ValueError):
     """A command-line argument is not usable (names the option and the value)."""
+
+
+class SettingError(ModalidError, ValueError):
+    """An environment setting has a value the package cannot use (the variable is named)."""
