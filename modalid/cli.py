@@ -364,58 +364,164 @@ _MAX_ORDER = 400  # LSCF model orders: far above any band's modes; larger is a t
 
 
 def _cmd_fit(args: argparse.Namespace) -> int:
-    from modalid.identify import fit_mdof, fit_mode
+    from modalid.identify import POOR_FIT_ERROR, default_orders, fit_mdof, fit_mode
     from modalid.io.read import read_frf
     from modalid.io.results import modes_to_dict, write_json
-    from modalid.stiffness import pod_stiffness
 
     path = Path(args.frf)
     band = (args.band[0], args.band[1])
     if not band[0] < band[1]:
         raise CommandLineError(f"--band {band[0]:g} {band[1]:g}: need FMIN < FMAX [Hz]")
-    if args.orders[0] > args.orders[1]:
+    if args.orders is not None and args.orders[0] > args.orders[1]:
         raise CommandLineError(
             f"--orders {args.orders[0]} {args.orders[1]}: need MIN <= MAX")
     frf = read_frf(path)
     if args.pod_length is not None:
         frf = replace(frf, pod_length=args.pod_length * 1e-3)
+    n_lines = _check_fit_input(path, frf, band, args)
+    max_fit_error = POOR_FIT_ERROR if args.max_fit_error is None else args.max_fit_error
+    gates = {"allow_unresolved": args.allow_unresolved, "max_fit_error": max_fit_error}
+    fit = None
     if args.method in ("lscf", "plscf"):
-        orders = tuple(range(args.orders[0], args.orders[1] + 1, 2 if args.orders[0] % 2 == 0
-                             else 1))
-        fit = fit_mdof(frf, band, method=args.method, orders=orders)
-        modes = list(fit.modes if args.output_channel is None and args.input_channel is None
-                     else (fit.mode_estimate(r, output=args.output_channel,
-                                             input=args.input_channel)
-                           for r in range(fit.n_modes)))
+        if args.orders is None:
+            orders = default_orders(n_lines, highest=_DEFAULT_ORDERS[1])
+        else:
+            low, high = args.orders
+            orders = tuple(range(low, high + 1, 2 if low % 2 == 0 else 1))
+            if 2 * high + 2 > n_lines:
+                raise CommandLineError(
+                    f"--orders {low} {high}: order {high} needs more than the {n_lines} lines "
+                    f"of --band {band[0]:g} {band[1]:g} in {path}; at most {(n_lines - 2) // 2} "
+                    "(leave --orders out to have them adapted to the band)")
+        fit = fit_mdof(frf, band, method=args.method, orders=orders, **gates)
+        modes = [fit.mode_estimate(r, output=args.output_channel, input=args.input_channel)
+                 for r in range(fit.n_modes)]
         payload = fit.to_dict()
         payload["modes"] = [
             {**entry, **mode.to_dict()} for entry, mode in zip(payload["modes"], modes,
                                                                 strict=True)
         ]
+        payload["n_lines"] = n_lines
     else:
         mode = fit_mode(frf, band, method=args.method, output=args.output_channel,
-                        input=args.input_channel)
+                        input=args.input_channel, **gates)
         modes = [mode]
         stiffness = None
-        if mode.output.quantity.is_motion and mode.output.quantity.value in (
+        if mode.is_resolved and mode.output.quantity.value in (
             "displacement", "velocity", "acceleration"
         ):
+            from modalid.stiffness import pod_stiffness
+
             stiffness = [pod_stiffness(frf, mode, pod_length=frf.pod_length)]
         payload = modes_to_dict(modes, stiffness)
+        payload["quality"] = mode.quality
+        payload["max_fit_error"] = max_fit_error
     payload["source"] = {"file": str(path), "sha256": frf.source.sha256 if frf.source else None,
                          "band": list(band), "method": args.method}
     if frf.pod_length is not None:
         origin = "--pod-length" if args.pod_length is not None else path.name
         print(f"pod length {frf.pod_length * 1e3:.2f} mm (from {origin})")
+    if fit is not None:
+        print(f"{args.method}: {fit.n_modes} mode(s) in {band[0]:g}-{band[1]:g} Hz, orders "
+              f"{fit.chart.orders[0]}..{fit.chart.orders[-1]}, synthesis error "
+              f"{fit.synthesis_error:.2g} ({fit.quality})")
     for mode_dict in payload["modes"]:
-        line = f"f_n {mode_dict['f_n']:.6g} Hz  zeta {mode_dict['zeta']:.5g}"
-        if mode_dict.get("k_static") is not None:
-            line += (f"  K_Dyn {mode_dict['k_dyn']:.4g} N/m  K_St {mode_dict['k_static']:.4g} "
-                     f"N/m  C {mode_dict['c_equiv']:.4g} N s/m")
-        print(line)
+        print(_mode_line(mode_dict))
+    if fit is not None:
+        for pole in fit.rejected:
+            print(f"  not selected: {pole.f_n:.6g} Hz, zeta {pole.zeta:.3g}: {pole.reason}")
+    flagged = _fit_warnings(path, payload, modes, fit, max_fit_error)
     if args.output:
         print(f"wrote {write_json(Path(args.output), payload, inputs=(path,))}")
-    return 0
+    return EXIT_PARTIAL if (flagged and args.strict) else 0
+
+
+def _check_fit_input(path: Path, frf: Any, band: tuple[float, float],
+                     args: argparse.Namespace) -> int:
+    """Refuse what no fit can use, naming the file, the option and the value; the number of
+    lines in the band."""
+    from modalid.identify import MIN_LINES
+
+    if frf.freq.size < 2:
+        raise InputFileError(path, f"the FRF has {frf.freq.size} frequency line(s); a fit "
+                             f"needs at least {MIN_LINES} in its band")
+    if frf.coherence is not None:
+        bad = ~((frf.coherence >= 0) & (frf.coherence <= 1))
+        if bad.any():
+            o, k = (int(i[0]) for i in np.nonzero(bad))
+            raise InputFileError(
+                path, f"coherence of output '{frf.outputs[o].name}' is "
+                f"{frf.coherence[o, k]:g} at {frf.freq[k]:g} Hz; coherence lies in [0, 1]")
+    for option, names, given in (("--output-channel", frf.output_names, args.output_channel),
+                                 ("--input-channel", frf.input_names, args.input_channel)):
+        if given is not None and given not in names:
+            raise CommandLineError(f"{option} {given}: {path} has no such channel "
+                                   f"(available: {', '.join(names)})")
+        if given is None and len(names) > 1 and args.method not in ("lscf", "plscf"):
+            raise CommandLineError(f"{path} has {len(names)} {option.split('-')[2]}s "
+                                   f"({', '.join(names)}); name one with {option}")
+    lo, hi = float(frf.freq[0]), float(frf.freq[-1])
+    if band[0] < lo - 1e-9 * max(hi, 1.0) or band[1] > hi * (1 + 1e-9):
+        raise CommandLineError(f"--band {band[0]:g} {band[1]:g}: reaches outside the frequency "
+                               f"axis of {path}, {lo:g}-{hi:g} Hz")
+    inside = (frf.freq >= band[0]) & (frf.freq <= band[1]) & (frf.freq > 0)
+    n_lines = int(np.count_nonzero(inside))
+    if n_lines < MIN_LINES:
+        raise CommandLineError(f"--band {band[0]:g} {band[1]:g}: holds {n_lines} line(s) of "
+                               f"{path} (line spacing {frf.df:g} Hz); a fit needs at least "
+                               f"{MIN_LINES}: widen the band")
+    return n_lines
+
+
+def _value_text(value: float, std: float | None, unit: str, digits: int) -> str:
+    """``value ± std unit`` rounded at the std's precision, or the value alone when the std
+    is unknown."""
+    from modalid.report.html import format_uncertainty
+
+    if std is None or not np.isfinite(std):
+        return f"{value:.{digits}g}{unit} (std unknown)"
+    return f"{format_uncertainty(value, std)}{unit}"
+
+
+def _mode_line(mode: dict[str, Any]) -> str:
+    f_n = _value_text(mode["f_n"], mode["f_n_std"], " Hz", 7)
+    if mode.get("zeta_is_upper_bound"):
+        zeta = f"< {mode['zeta']:.3g} (upper bound: not resolved by the lines)"
+    else:
+        zeta = _value_text(mode["zeta"], mode["zeta_std"], "", 4)
+    line = f"f_n {f_n}  zeta {zeta}  fit error {mode['fit_error']:.2g}"
+    if mode.get("k_static") is not None:
+        line += (f"  K_Dyn {_value_text(mode['k_dyn'], mode.get('k_dyn_std'), ' N/m', 4)}"
+                 f"  K_St {_value_text(mode['k_static'], mode.get('k_static_std'), ' N/m', 4)}"
+                 f"  C {_value_text(mode['c_equiv'], mode.get('c_equiv_std'), ' N s/m', 4)}")
+    return line
+
+
+def _fit_warnings(path: Path, payload: dict[str, Any], modes: list[Any], fit: Any,
+                  max_fit_error: float) -> bool:
+    """Print one warning line per flagged result; True when any result is flagged."""
+    flagged = False
+    if fit is not None and fit.quality == "poor":
+        print(f"modalid: warning: {path}: synthesis error {fit.synthesis_error:.2g} is above "
+              f"--max-fit-error {max_fit_error:g}: quality poor, the model does not describe "
+              "the band (a mode missed?)", file=sys.stderr)
+        flagged = True
+    for mode in modes:
+        if fit is None and mode.quality == "poor":
+            print(f"modalid: warning: {path}: {mode.method} fit at {mode.f_n:.6g} Hz has fit "
+                  f"error {mode.fit_error:.2g}, above --max-fit-error {max_fit_error:g}: "
+                  "quality poor (two modes in the band, or none?)", file=sys.stderr)
+            flagged = True
+        if not mode.is_resolved:
+            print(f"modalid: warning: {path}: the peak at {mode.f_n:.6g} Hz is not resolved by "
+                  f"the lines: zeta < {mode.zeta:.3g} is an upper bound, no stiffness given",
+                  file=sys.stderr)
+            flagged = True
+    payload["flagged"] = flagged
+    return flagged
+
+
+_DEFAULT_ORDERS = (2, 40)
 
 
 def _register_fit(sub: Any) -> None:
@@ -428,10 +534,21 @@ def _register_fit(sub: Any) -> None:
     fit.add_argument("--method", default="sdof", choices=_METHODS,
                      help="fit method:\n" + "\n".join(f"{name} = {text}"
                                                       for name, text in _METHODS.items()))
-    fit.add_argument("--orders", nargs=2, type=integer(low=1, high=_MAX_ORDER), default=(2, 40),
+    fit.add_argument("--orders", nargs=2, type=integer(low=1, high=_MAX_ORDER), default=None,
                      metavar=("MIN", "MAX"),
                      help="model orders [1] of the lscf / plscf stabilization chart, "
-                          f"1 <= MIN <= MAX <= {_MAX_ORDER}; even MIN steps by 2, odd MIN by 1")
+                          f"1 <= MIN <= MAX <= {_MAX_ORDER}; even MIN steps by 2, odd MIN by 1 "
+                          f"(default: {_DEFAULT_ORDERS[0]} {_DEFAULT_ORDERS[1]}), the highest "
+                          "lowered to what the band's lines allow")
+    fit.add_argument("--allow-unresolved", action="store_true",
+                     help="report a peak narrower than the lines resolve with zeta as an upper "
+                          "bound (flagged) instead of refusing it")
+    fit.add_argument("--max-fit-error", type=real(low=0.0, low_open=True), default=None,
+                     metavar="RATIO",
+                     help="fit error ||H - H_fit|| / ||H|| [1] above which a fit is marked "
+                          "quality poor, with a warning (default: 0.2)")
+    fit.add_argument("--strict", action="store_true",
+                     help="exit 1 when a fit is flagged (quality poor, or zeta only a bound)")
     fit.add_argument("--pod-length", type=real(low=0.0, low_open=True, unit="mm"), metavar="MM",
                      help="pod length of the test [mm]: labels K_St / C in the output (they "
                           "do not depend on it); default: the FRF file's pod length, if any")

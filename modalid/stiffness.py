@@ -332,12 +332,19 @@ def pod_stiffness(
         If the FRF lacks the mode's pair, its input is not a force or its output not a linear
         motion.
     FitError
-        If ``f_n`` lies outside the FRF (``k_dyn_from="measured"``).
+        If ``f_n`` lies outside the FRF (``k_dyn_from="measured"``), or the mode is not
+        resolved (its ``zeta`` only an upper bound).
     ValueError
         For an unknown ``k_dyn_from`` or a non-positive ``pod_length``.
     """
     if k_dyn_from not in ("model", "measured"):
         raise ValueError(f"k_dyn_from must be 'model' or 'measured', got {k_dyn_from!r}")
+    if not mode.is_resolved:
+        raise FitError(
+            f"the mode at {mode.f_n:g} Hz is not resolved by the lines (zeta < {mode.zeta:.3g} "
+            "is only an upper bound): K_St = K_Dyn / (2 zeta) and C_T cannot be computed",
+            band=mode.band,
+        )
     length = None if pod_length is None else require_positive(pod_length, "pod_length")
     pair = _linear_pair(frf, mode.output.name, mode.input.name)
     theta = mode.parameter_vector()

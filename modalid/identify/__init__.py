@@ -5,10 +5,12 @@ FRF in, :class:`ModeEstimate` (one mode of one output / input pair) or :class:`M
 stiffness.
 """
 
+from modalid.identify._gates import POOR_FIT_ERROR
 from modalid.identify.mdof import (
     DEFAULT_ORDERS,
     MdofMethod,
     ModalFit,
+    default_orders,
     estimate_poles,
     fit_lsfd,
     fit_mdof,
@@ -24,17 +26,25 @@ from modalid.identify.sdof import (
     fit_peak,
     fit_sdof,
 )
-from modalid.identify.stabilization import PoleCluster, StabilizationChart, select_poles
+from modalid.identify.stabilization import (
+    PoleCluster,
+    RejectedPole,
+    StabilizationChart,
+    select_poles,
+)
 
 __all__ = [
     "DEFAULT_ORDERS",
     "MIN_LINES",
+    "POOR_FIT_ERROR",
     "MdofMethod",
     "ModalFit",
     "ModeEstimate",
     "PoleCluster",
+    "RejectedPole",
     "SdofMethod",
     "StabilizationChart",
+    "default_orders",
     "estimate_poles",
     "fit_circle",
     "fit_half_power",

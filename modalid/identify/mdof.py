@@ -21,6 +21,29 @@ refined, NaN (unknown).
 Model and conventions are those of :class:`~modalid.identify.sdof.ModeEstimate`: receptance
 modal constants ``A`` [1/kg], fitted in the FRF's own form, exponential-window damping removed
 from the reported poles (the chart keeps the poles as fitted).
+
+Gates (as the single-mode fits, :mod:`modalid.identify.sdof`): a mode whose fitted half-power
+bandwidth ``2 zeta f_n`` is below the line spacing is refused, or with
+``allow_unresolved=True`` kept with ``zeta`` an upper bound (``df / f_n``: the lines did not
+separate its half-power points, so its band is shorter than two spacings) and the flag
+``"unresolved"``; a synthesis error above ``max_fit_error`` makes ``quality = "poor"``.
+
+Automatic selection (:func:`fit_mdof`), beyond the clusters of
+:func:`~modalid.identify.stabilization.select_poles`:
+
+* Reference side. pLSCF fits a matrix denominator over its references; with more inputs
+  than outputs (a roving hammer, 1 x N) the denominator has more unknowns than the data
+  constrain and modes are missed or split. The poles are then estimated on the transposed
+  FRF (outputs as references): the poles of ``H^T`` are those of ``H``, reciprocity or not,
+  and the modal constants are fitted on ``H`` itself.
+* Orders. Without ``orders``, :func:`default_orders` lowers the highest order to what the
+  band's lines allow, so the default never fails on a short band.
+* Doublets. Two selected poles closer than the line spacing, or than the half-power
+  half-width ``zeta f_n`` of the lighter-damped one, are one peak the estimator split, unless
+  their participation vectors differ (MAC below :data:`DOUBLET_MAC`): the one stable over
+  fewer orders is merged into the other. A close pair 3 % apart with 1 % damping is two.
+* Rejected columns. Every column stable over at least half of ``min_fraction`` that is not a
+  selected mode is listed in :attr:`ModalFit.rejected` with the reason.
 """
 
 from __future__ import annotations
@@ -35,13 +58,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from modalid.errors import ChannelError, FitError
 from modalid.frf import FRF, FRFQuantity
-from modalid.identify import _lscf, _modal
+from modalid.identify import _gates, _lscf, _modal
 from modalid.identify.sdof import ModeEstimate, _model_frf, band_lines, check_form, json_float
 from modalid.identify.stabilization import (
     F_TOL,
     MAC_MIN,
     ZETA_TOL,
     PoleCluster,
+    RejectedPole,
     StabilizationChart,
     select_poles,
 )
@@ -51,6 +75,7 @@ __all__ = [
     "DEFAULT_ORDERS",
     "MdofMethod",
     "ModalFit",
+    "default_orders",
     "estimate_poles",
     "fit_lsfd",
     "fit_mdof",
@@ -60,6 +85,7 @@ __all__ = [
 MdofMethod = Literal["lscf", "plscf"]
 
 DEFAULT_ORDERS: tuple[int, ...] = tuple(range(2, 61, 2))
+DOUBLET_MAC = 0.9  # participation vectors less alike than this: two modes, never merged
 
 _UNITS: Mapping[str, str] = MappingProxyType(
     {
@@ -74,6 +100,9 @@ _UNITS: Mapping[str, str] = MappingProxyType(
         "band": "Hz",
         "synthesis_error": "1",
         "window_decay_rate": "1/s",
+        "max_fit_error": "1",
+        "flags": "text",  # labels, no unit
+        "zeta_is_upper_bound": "bool",
     }
 )
 
@@ -116,7 +145,13 @@ class ModalFit:
     clusters : tuple of PoleCluster
         The selected clusters, one per mode (empty when the poles were given).
     settings : Mapping
-        Settings used (orders, tolerances, refinement).
+        Settings used (orders, tolerances, refinement, ``max_fit_error``).
+    quality : {"good", "poor"}
+        ``"poor"`` when ``synthesis_error`` exceeds ``settings["max_fit_error"]``.
+    mode_flags : tuple of tuple of str
+        Per mode, ``"unresolved"`` when its ``zeta`` is an upper bound (module docstring).
+    rejected : tuple of RejectedPole
+        Stable columns of the chart not taken as modes, with the reason.
     """
 
     f_n: NDArray[np.float64]
@@ -138,6 +173,9 @@ class ModalFit:
     chart: StabilizationChart | None = None
     clusters: tuple[PoleCluster, ...] = ()
     settings: Mapping[str, Any] = field(default_factory=dict)
+    quality: str = "good"
+    mode_flags: tuple[tuple[str, ...], ...] = ()
+    rejected: tuple[RejectedPole, ...] = ()
 
     UNITS: ClassVar[Mapping[str, str]] = _UNITS
 
@@ -152,6 +190,13 @@ class ModalFit:
         if self.modal_constants.shape != (n, *shape):
             raise ValueError(f"modal_constants must have shape {(n, *shape)}")
         object.__setattr__(self, "settings", MappingProxyType(dict(self.settings)))
+        if self.quality not in _gates.QUALITIES:
+            raise ValueError(f"quality must be one of {_gates.QUALITIES}, got {self.quality!r}")
+        flags = tuple(tuple(f) for f in self.mode_flags) or ((),) * n
+        if len(flags) != n:
+            raise ValueError(f"mode_flags must have one entry per mode ({n})")
+        object.__setattr__(self, "mode_flags", flags)
+        object.__setattr__(self, "rejected", tuple(self.rejected))
 
     @property
     def n_modes(self) -> int:
@@ -252,6 +297,8 @@ class ModalFit:
             window_decay_rate=self.window_decay_rate,
             n_lines=int(self.settings.get("n_lines", 0)),
             settings=dict(self.settings),
+            quality=self.quality,
+            flags=self.mode_flags[index] + (("poor_fit",) if self.quality == "poor" else ()),
         )
 
     @property
@@ -275,6 +322,8 @@ class ModalFit:
                     "shape_imag": shapes[:, r].imag.tolist(),
                     "modal_constant_real": self.modal_constants[r].real.tolist(),
                     "modal_constant_imag": self.modal_constants[r].imag.tolist(),
+                    "flags": list(self.mode_flags[r]),
+                    "zeta_is_upper_bound": "unresolved" in self.mode_flags[r],
                 }
             )
         return {
@@ -284,9 +333,12 @@ class ModalFit:
             "inputs": [ch.name for ch in self.inputs],
             "quantity": self.quantity.value,
             "synthesis_error": self.synthesis_error,
+            "quality": self.quality,
+            "max_fit_error": self.settings.get("max_fit_error", _gates.POOR_FIT_ERROR),
             "window_decay_rate": self.window_decay_rate,
             "settings": {k: v for k, v in self.settings.items()},
             "modes": modes,
+            "rejected": [pole.to_dict() for pole in self.rejected],
             "units": dict(self.UNITS),
         }
 
@@ -346,16 +398,47 @@ def mac(phi_a: ArrayLike, phi_b: ArrayLike) -> NDArray[np.float64]:
     return np.asarray(np.abs(a.conj().T @ b) ** 2 / np.outer(norm_a, norm_b), dtype=float)
 
 
+def max_order(n_lines: int) -> int:
+    """Highest model order a band of ``n_lines`` lines supports: ``2 n + 2 <= n_lines``."""
+    return (n_lines - 2) // 2
+
+
+def default_orders(n_lines: int, *, highest: int = DEFAULT_ORDERS[-1]) -> tuple[int, ...]:
+    """Model orders of a chart over a band of ``n_lines`` lines: never more than it supports.
+
+    Parameters
+    ----------
+    n_lines : int
+        Lines of the band (>= 4).
+    highest : int
+        Highest order wanted (default: that of :data:`DEFAULT_ORDERS`).
+
+    Returns
+    -------
+    tuple of int
+        Even orders from 2 up to ``min(highest, max_order(n_lines))``; every order from 1
+        when that is below 8 (too few even orders for a chart).
+
+    Examples
+    --------
+    >>> default_orders(1000)[-1], default_orders(63)[-1], default_orders(12)
+    (60, 30, (1, 2, 3, 4, 5))
+    """
+    top = max(min(int(highest), max_order(n_lines)), 1)
+    return tuple(range(2, top + 1, 2)) if top >= 8 else tuple(range(1, top + 1))
+
+
 def _checked_orders(
     orders: Sequence[int], n_lines: int, band: tuple[float, float]
 ) -> tuple[int, ...]:
     values = sorted({int(n) for n in orders})
     if not values or values[0] < 1:
         raise ValueError(f"model orders must be >= 1, got {list(orders)!r}")
-    if 2 * values[-1] + 2 > n_lines:
+    if values[-1] > max_order(n_lines):
         raise FitError(
             f"model order {values[-1]} needs more than the {n_lines} lines of band "
-            f"[{band[0]:g}, {band[1]:g}] Hz",
+            f"[{band[0]:g}, {band[1]:g}] Hz: at most order {max_order(n_lines)} (leave the "
+            "orders out to have them adapted to the band)",
             band=band,
         )
     return tuple(values)
@@ -365,7 +448,7 @@ def estimate_poles(
     frf: FRF,
     band: Sequence[float],
     *,
-    orders: Sequence[int] = DEFAULT_ORDERS,
+    orders: Sequence[int] | None = None,
     method: MdofMethod = "plscf",
     f_tol: float = F_TOL,
     zeta_tol: float = ZETA_TOL,
@@ -379,11 +462,14 @@ def estimate_poles(
         Any form, any number of outputs and inputs (all pairs are used).
     band : (float, float)
         ``(f_min, f_max)`` [Hz] inside the FRF's axis.
-    orders : sequence of int
-        Model orders (denominator degree; pLSCF gives ``order * n_inputs`` poles).
+    orders : sequence of int, optional
+        Model orders (denominator degree; pLSCF gives ``order * n_references`` poles);
+        default :func:`default_orders` of the band's lines.
     method : {"plscf", "lscf"}
         Poly-reference (matrix denominator, participation vectors) or common scalar
-        denominator. With one input they coincide, except that pLSCF has no vectors then.
+        denominator. With one reference they coincide, except that pLSCF has no vectors
+        then. pLSCF takes the inputs as references, or the outputs when there are more
+        inputs than outputs (module docstring); its vectors are then over the outputs.
     f_tol, zeta_tol, mac_min : float
         Stability tolerances (see :mod:`modalid.identify.stabilization`).
 
@@ -402,10 +488,13 @@ def estimate_poles(
     check_form(frf)
     part = band_lines(frf, band)
     key = (float(band[0]), float(band[1]))
-    checked = _checked_orders(orders, part.freq.size, key)
+    checked = _checked_orders(default_orders(part.freq.size) if orders is None else orders,
+                              part.freq.size, key)
     values = part.values
     if method == "lscf":
         values = values.reshape(-1, 1, part.freq.size)
+    elif part.n_inputs > part.n_outputs:
+        values = values.transpose(1, 0, 2)
     _, results = _lscf.poles_per_order(part.freq, values, checked)
     poles = [p for p, _ in results]
     vectors = [v for _, v in results]
@@ -429,6 +518,9 @@ def fit_lsfd(
     chart: StabilizationChart | None = None,
     clusters: tuple[PoleCluster, ...] = (),
     settings: Mapping[str, Any] | None = None,
+    allow_unresolved: bool = False,
+    max_fit_error: float = _gates.POOR_FIT_ERROR,
+    rejected: tuple[RejectedPole, ...] = (),
 ) -> ModalFit:
     """Modal constants and residuals of every pair for given poles (LSFD), optionally refined.
 
@@ -447,8 +539,13 @@ def fit_lsfd(
         ``f_n_std``, ``zeta_std``).
     f_n_std, zeta_std : array_like, optional
         Standard deviations of given poles (used when not refining; NaN otherwise).
-    method, chart, clusters, settings
+    method, chart, clusters, settings, rejected
         Recorded in the result.
+    allow_unresolved : bool
+        Keep a mode whose fitted half-power bandwidth is below the line spacing, with
+        ``zeta`` an upper bound (flag ``"unresolved"``), instead of refusing the fit.
+    max_fit_error : float
+        Synthesis error [1] above which the result has ``quality = "poor"``.
 
     Returns
     -------
@@ -457,8 +554,10 @@ def fit_lsfd(
     Raises
     ------
     FitError
-        Band outside the FRF or too few lines, a refinement that does not converge.
+        Band outside the FRF or too few lines, a refinement that does not converge, a mode
+        not resolved by the lines unless ``allow_unresolved``.
     """
+    max_fit_error = _gates.check_max_fit_error(max_fit_error)
     check_form(frf)
     part = band_lines(frf, band)
     key = (float(band[0]), float(band[1]))
@@ -502,7 +601,22 @@ def fit_lsfd(
         cov_nl[:, 0, 0] = (2 * np.pi * std_f) ** 2
         cov_nl[:, 1, 1] = std_z**2
         cov_pairs[:, :, :2, :2] = cov_nl[None]
+    bandwidth = 2.0 * zeta_fit * omega_n / (2 * np.pi)
+    unresolved = bandwidth < part.df
+    if np.any(unresolved) and not allow_unresolved:
+        bad = int(np.argmax(unresolved))
+        raise FitError(
+            f"mode at {omega_n[bad] / (2 * np.pi):g} Hz in band [{key[0]:g}, {key[1]:g}] Hz "
+            f"has a half-power bandwidth of {bandwidth[bad]:.3g} Hz, below the line spacing "
+            f"{part.df:g} Hz: not resolved (finer line spacing, or allow_unresolved to "
+            "report its zeta as an upper bound)",
+            band=key,
+        )
     decay = part.window_decay_rate
+    if np.any(unresolved):
+        # the lines did not separate the half-power points: the band is under two spacings
+        zeta_fit = np.where(unresolved, np.minimum(part.df / (omega_n / (2 * np.pi)), 0.999)
+                            + decay / omega_n, zeta_fit)
     if np.any(zeta_fit * omega_n <= decay):
         bad = int(np.argmax(zeta_fit * omega_n <= decay))
         raise FitError(
@@ -528,13 +642,15 @@ def fit_lsfd(
         upper, lower = extra[0] + 1j * extra[1], extra[2] + 1j * extra[3]
     else:
         upper = lower = np.zeros((n_out, n_in), dtype=complex)
-    record = {"residuals": residuals, "refine": refine, "n_lines": int(part.freq.size)}
+    record = {"residuals": residuals, "refine": refine, "n_lines": int(part.freq.size),
+              "max_fit_error": max_fit_error}
     record.update(settings or {})
+    zeta_std = np.where(unresolved, np.nan, np.sqrt(cov_nl_phys[:, 1, 1]))
     return ModalFit(
         f_n=omega_phys / (2 * np.pi),
         zeta=zeta_phys,
         f_n_std=np.sqrt(cov_nl_phys[:, 0, 0]),
-        zeta_std=np.sqrt(cov_nl_phys[:, 1, 1]),
+        zeta_std=zeta_std,
         modal_constants=constants,
         upper_residual=upper,
         lower_residual=lower,
@@ -550,6 +666,9 @@ def fit_lsfd(
         chart=chart,
         clusters=clusters,
         settings=record,
+        quality=_gates.quality(synthesis_error, max_fit_error),
+        mode_flags=tuple(("unresolved",) if u else () for u in unresolved),
+        rejected=rejected,
     )
 
 
@@ -581,7 +700,7 @@ def fit_mdof(
     band: Sequence[float],
     *,
     method: MdofMethod = "plscf",
-    orders: Sequence[int] = DEFAULT_ORDERS,
+    orders: Sequence[int] | None = None,
     refine: bool = True,
     residuals: bool = True,
     f_tol: float = F_TOL,
@@ -589,6 +708,8 @@ def fit_mdof(
     mac_min: float = MAC_MIN,
     min_fraction: float = 0.4,
     zeta_max: float = 0.2,
+    allow_unresolved: bool = False,
+    max_fit_error: float = _gates.POOR_FIT_ERROR,
 ) -> ModalFit:
     """Every mode in ``band`` with no frequencies given: chart, automatic selection, LSFD.
 
@@ -600,8 +721,8 @@ def fit_mdof(
         ``(f_min, f_max)`` [Hz] inside the FRF's axis.
     method : {"plscf", "lscf"}
         Pole estimator (:func:`estimate_poles`).
-    orders : sequence of int
-        Model orders of the chart.
+    orders : sequence of int, optional
+        Model orders of the chart (default :func:`default_orders` of the band's lines).
     refine : bool
         Refine the selected poles by variable projection (module docstring).
     residuals : bool
@@ -610,10 +731,16 @@ def fit_mdof(
         Stability tolerances of the chart.
     min_fraction, zeta_max : float
         Selection settings (:func:`~modalid.identify.stabilization.select_poles`).
+    allow_unresolved : bool
+        Keep selected poles whose half-power bandwidth is below the line spacing, with
+        ``zeta`` an upper bound (else they are listed in ``rejected``).
+    max_fit_error : float
+        Synthesis error [1] above which the result has ``quality = "poor"``.
 
     Returns
     -------
     ModalFit
+        With the stable columns not taken as modes in ``rejected`` (module docstring).
 
     Raises
     ------
@@ -623,23 +750,90 @@ def fit_mdof(
     """
     chart = estimate_poles(frf, band, orders=orders, method=method, f_tol=f_tol,
                            zeta_tol=zeta_tol, mac_min=mac_min)
-    clusters = select_poles(chart, min_fraction=min_fraction, zeta_max=zeta_max)
+    selected = select_poles(chart, min_fraction=min_fraction, zeta_max=zeta_max)
+    df = band_lines(frf, band).df
+    clusters, rejected = _merge_doublets(selected, df)
+    if not allow_unresolved:
+        narrow = [c for c in clusters if 2 * c.zeta * c.f_n < df]
+        rejected += [RejectedPole(
+            c.f_n, c.zeta, c.fraction,
+            f"half-power bandwidth {2 * c.zeta * c.f_n:.3g} Hz below the line spacing "
+            f"{df:g} Hz: not resolved") for c in narrow]
+        clusters = [c for c in clusters if c not in narrow]
+    rejected += _unselected_columns(chart, selected, min_fraction, zeta_max)
     if not clusters:
         raise FitError(
             f"no pole is stable over {min_fraction:.0%} of the model orders "
             f"{chart.orders[0]}..{chart.orders[-1]} in band [{chart.band[0]:g}, "
-            f"{chart.band[1]:g}] Hz",
+            f"{chart.band[1]:g}] Hz"
+            + (f" (stable columns not taken: {_listed(rejected)})" if rejected else ""),
             band=chart.band,
         )
+    n_out, n_in = frf.n_outputs, frf.n_inputs
     settings = {
         "orders": [int(n) for n in chart.orders],
         "f_tol": f_tol, "zeta_tol": zeta_tol, "mac_min": mac_min,
         "min_fraction": min_fraction, "zeta_max": zeta_max,
+        "references": ("outputs" if method == "plscf" and n_in > n_out
+                       else "inputs" if method == "plscf" else "none"),
     }
     return fit_lsfd(
         frf, band,
         [c.f_n for c in clusters], [c.zeta for c in clusters],
         residuals=residuals, refine=refine,
         f_n_std=[c.f_n_spread for c in clusters], zeta_std=[c.zeta_spread for c in clusters],
-        method=method, chart=chart, clusters=clusters, settings=settings,
+        method=method, chart=chart, clusters=tuple(clusters), settings=settings,
+        allow_unresolved=allow_unresolved, max_fit_error=max_fit_error,
+        rejected=tuple(sorted(rejected, key=lambda p: p.f_n)),
     )
+
+
+def _listed(rejected: Sequence[RejectedPole]) -> str:
+    return "; ".join(f"{p.f_n:.6g} Hz: {p.reason}" for p in rejected)
+
+
+def _merge_doublets(
+    clusters: Sequence[PoleCluster], df: float
+) -> tuple[list[PoleCluster], list[RejectedPole]]:
+    """Merge neighbours closer than ``max(df, zeta f_n)`` unless their vectors differ."""
+    kept: list[PoleCluster] = []
+    rejected: list[RejectedPole] = []
+    for cluster in sorted(clusters, key=lambda c: c.f_n):
+        if kept:
+            last = kept[-1]
+            gap = cluster.f_n - last.f_n
+            reach = max(df, min(last.zeta * last.f_n, cluster.zeta * cluster.f_n))
+            similar = (last.participation is None or cluster.participation is None
+                       or float(mac(last.participation, cluster.participation)[0, 0])
+                       >= DOUBLET_MAC)
+            if gap < reach and similar:
+                weak, strong = ((cluster, last) if cluster.fraction <= last.fraction
+                                else (last, cluster))
+                kept[-1] = strong
+                rejected.append(RejectedPole(
+                    weak.f_n, weak.zeta, weak.fraction,
+                    f"merged into the pole at {strong.f_n:.6g} Hz, {gap:.3g} Hz away: closer "
+                    f"than max(line spacing, zeta f_n) = {reach:.3g} Hz with alike "
+                    "participation"))
+                continue
+        kept.append(cluster)
+    return kept, rejected
+
+
+def _unselected_columns(
+    chart: StabilizationChart, selected: Sequence[PoleCluster], min_fraction: float,
+    zeta_max: float,
+) -> list[RejectedPole]:
+    """Stable columns (over half of ``min_fraction`` of the orders) that are not modes."""
+    columns = select_poles(chart, min_fraction=min_fraction / 2, zeta_max=1.0)
+    out = []
+    for column in columns:
+        if any(abs(column.f_n - c.f_n) <= 0.005 * c.f_n for c in selected):
+            continue
+        if column.zeta > zeta_max:
+            reason = f"zeta {column.zeta:.3g} above zeta_max {zeta_max:g}"
+        else:
+            reason = (f"stable in {column.fraction:.0%} of the orders, below min_fraction "
+                      f"{min_fraction:.0%}")
+        out.append(RejectedPole(column.f_n, column.zeta, column.fraction, reason))
+    return out

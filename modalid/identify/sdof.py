@@ -43,8 +43,21 @@ complex Gaussian noise of the level found in the FRF itself (from second differe
 by line); the spread of those estimates is the sampling spread of the method. Neither covers
 the bias of a method (the half-power and circle fits ignore the other modes).
 
-A fit whose half-power bandwidth ``2 zeta f_n`` is below the line spacing is refused: such a
-peak is not resolved (a noise spike, or too coarse a resolution).
+Gates (every method; :mod:`modalid.identify._gates`):
+
+* Resolvability. A peak whose half-power bandwidth ``2 zeta f_n`` is not resolved by the
+  lines is refused (a noise spike, or too coarse a resolution), with both numbers. The
+  ``"sdof"`` fit models the skirt of the peak and needs a fitted bandwidth of at least one line
+  spacing; the other methods read the bandwidth off the lines themselves and need at least
+  :data:`~modalid.identify._gates.MIN_HALF_POWER_LINES` lines at or above half the peak power
+  (with two, an infinitely sharp peak midway between lines looks like a resolved one, and the
+  half-power crossings measure the line spacing, not the resonance). With
+  ``allow_unresolved=True`` such a mode is returned with ``zeta`` an *upper bound*
+  (``flags`` holds ``"unresolved"``, ``zeta_std`` is NaN): ``n`` lines at or above half the
+  largest line's power hold the half-power band, so ``2 zeta f_n < (n + 1) df``.
+* Fit quality. ``fit_error`` above ``max_fit_error`` (default
+  :data:`~modalid.identify._gates.POOR_FIT_ERROR`) sets ``quality = "poor"``: the model does
+  not describe the band (two modes in it, no mode at all, a band edge through the peak).
 
 Exponential window: an FRF with ``window_decay_rate = sigma_w`` [1/s] shows every pole moved
 by ``-sigma_w``; the fits return the physical mode, ``zeta omega_n = zeta_fit omega_fit -
@@ -66,7 +79,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from modalid.errors import ChannelError, FitError
 from modalid.frf import FRF, FRFQuantity
-from modalid.identify import _modal
+from modalid.identify import _gates, _modal
 from modalid.records import Channel, Source
 from modalid.units import Quantity
 
@@ -100,6 +113,9 @@ _UNITS: Mapping[str, str] = MappingProxyType(
         "band": "Hz",
         "fit_error": "1",
         "window_decay_rate": "1/s",
+        "max_fit_error": "1",
+        "flags": "text",  # labels, no unit
+        "zeta_is_upper_bound": "bool",
     }
 )
 
@@ -142,6 +158,11 @@ class ModeEstimate:
         Number of frequency lines used.
     settings : Mapping
         Method settings (for provenance).
+    quality : {"good", "poor"}
+        ``"poor"`` when ``fit_error`` exceeds the threshold the fit was made with
+        (``settings["max_fit_error"]``, module docstring).
+    flags : tuple of str
+        ``"unresolved"``: ``zeta`` is an upper bound (module docstring); ``"poor_fit"``.
     """
 
     f_n: float
@@ -161,6 +182,8 @@ class ModeEstimate:
     window_decay_rate: float = 0.0
     n_lines: int = 0
     settings: Mapping[str, Any] = field(default_factory=dict)
+    quality: str = "good"
+    flags: tuple[str, ...] = ()
 
     PARAMETERS: ClassVar[tuple[str, ...]] = (
         "f_n",
@@ -190,6 +213,14 @@ class ModeEstimate:
         object.__setattr__(self, "lower_residual", complex(self.lower_residual))
         object.__setattr__(self, "quantity", FRFQuantity(self.quantity))
         object.__setattr__(self, "settings", MappingProxyType(dict(self.settings)))
+        if self.quality not in _gates.QUALITIES:
+            raise ValueError(f"quality must be one of {_gates.QUALITIES}, got {self.quality!r}")
+        object.__setattr__(self, "flags", tuple(self.flags))
+
+    @property
+    def is_resolved(self) -> bool:
+        """False when ``zeta`` is only an upper bound (peak not resolved by the lines)."""
+        return "unresolved" not in self.flags
 
     @property
     def omega_n(self) -> float:
@@ -285,6 +316,10 @@ class ModeEstimate:
             "quantity": self.quantity.value,
             "window_decay_rate": self.window_decay_rate,
             "n_lines": self.n_lines,
+            "quality": self.quality,
+            "flags": list(self.flags),
+            "zeta_is_upper_bound": not self.is_resolved,
+            "max_fit_error": self.settings.get("max_fit_error", _gates.POOR_FIT_ERROR),
         }
 
 
@@ -589,16 +624,23 @@ def _finish(
     upper: complex = 0j,
     lower: complex = 0j,
     settings: Mapping[str, Any] | None = None,
+    allow_unresolved: bool = False,
+    max_fit_error: float = _gates.POOR_FIT_ERROR,
 ) -> ModeEstimate:
-    """Check resolution, remove the window damping, carry the covariance to (f_n [Hz], ...)."""
+    """Gate resolution, remove the window damping, carry the covariance to (f_n [Hz], ...),
+    grade the fit."""
+    settings = {**(settings or {}), "max_fit_error": max_fit_error}
     bandwidth = 2.0 * zeta_fit * omega_fit / (2.0 * np.pi)
     if bandwidth < part.df:
-        raise FitError(
-            f"{method} fit in band [{band[0]:g}, {band[1]:g}] Hz found a peak at "
-            f"{omega_fit / (2 * np.pi):g} Hz whose half-power bandwidth {bandwidth:.3g} Hz is "
-            f"below the line spacing {part.df:g} Hz: not a resolved resonance (noise?)",
-            band=band,
-        )
+        if not allow_unresolved:
+            raise FitError(
+                f"{method} fit in band [{band[0]:g}, {band[1]:g}] Hz found a peak at "
+                f"{omega_fit / (2 * np.pi):g} Hz whose half-power bandwidth {bandwidth:.3g} Hz "
+                f"is below the line spacing {part.df:g} Hz: not a resolved resonance (noise?); "
+                "allow_unresolved reports zeta as an upper bound",
+                band=band,
+            )
+        return _unresolved(part, band, method, omega_fit / (2 * np.pi), settings)
     decay = part.window_decay_rate
     if zeta_fit * omega_fit <= decay:
         raise FitError(
@@ -630,9 +672,59 @@ def _finish(
         covariance=covariance,
         window_decay_rate=decay,
         n_lines=int(part.freq.size),
-        settings=settings or {},
+        settings=settings,
     )
-    return replace(mode, fit_error=_fit_error(part, mode))
+    return _graded(part, mode, max_fit_error)
+
+
+def _graded(part: FRF, mode: ModeEstimate, max_fit_error: float) -> ModeEstimate:
+    """``mode`` with its fit error, quality and flags."""
+    error = _fit_error(part, mode)
+    grade = _gates.quality(error, max_fit_error)
+    flags = mode.flags + (("poor_fit",) if grade == "poor" else ())
+    return replace(mode, fit_error=error, quality=grade, flags=flags)
+
+
+def _mobility_power(part: FRF) -> NDArray[np.float64]:
+    order = part.quantity.order - FRFQuantity.MOBILITY.order
+    return np.asarray(np.abs(part.values[0, 0] / (1j * part.omega) ** order) ** 2, dtype=float)
+
+
+def _unresolved(
+    part: FRF, band: tuple[float, float], method: str, f_peak: float,
+    settings: Mapping[str, Any],
+) -> ModeEstimate:
+    """A mode whose peak the lines do not resolve: ``zeta`` an upper bound (module docstring).
+
+    ``f_n`` is ``f_peak`` [Hz] with the spread of a frequency known to one line,
+    ``df / sqrt(12)``; the modal constant is the least-squares value at the bound.
+    """
+    power = _mobility_power(part)
+    k, n_half = _gates.half_power_lines(power)
+    decay = part.window_decay_rate
+    omega_n = 2.0 * np.pi * f_peak
+    bound = _gates.zeta_upper_bound(f_peak, part.df, n_half) - decay / omega_n
+    if bound <= 0:
+        raise FitError(
+            f"the unresolved peak at {f_peak:g} Hz in band [{band[0]:g}, {band[1]:g}] Hz "
+            f"decays no faster than the exponential window ({decay:g} 1/s): not even a bound "
+            "on its damping can be given",
+            band=band,
+        )
+    receptance = part.values[0, 0] / (1j * part.omega) ** part.quantity.order
+    lines = slice(max(k - 1, 0), k + 2)
+    a_const = _modal_constant(part.omega, receptance, omega_n, bound + decay / omega_n, lines)
+    covariance = np.zeros((8, 8))
+    covariance[0, 0] = part.df**2 / 12.0
+    covariance[1, 1] = np.nan
+    mode = ModeEstimate(
+        f_n=f_peak, zeta=bound, modal_constant=a_const, band=band, method=method,
+        fit_error=0.0, f_n_std=part.df / np.sqrt(12.0), zeta_std=float("nan"),
+        output=part.outputs[0], input=part.inputs[0], quantity=part.quantity,
+        covariance=covariance, window_decay_rate=decay, n_lines=int(part.freq.size),
+        settings={**settings, "half_power_lines": n_half}, flags=("unresolved",),
+    )
+    return _graded(part, mode, float(settings["max_fit_error"]))
 
 
 def _fit_by_core(
@@ -645,11 +737,30 @@ def _fit_by_core(
     method: str,
     n_bootstrap: int,
     seed: int,
+    allow_unresolved: bool,
+    max_fit_error: float,
 ) -> ModeEstimate:
+    max_fit_error = _gates.check_max_fit_error(max_fit_error)
     part, key = _prepare(frf, band, output, input)
     measured = part.values[0, 0]
     omega = part.omega
     to_form = (1j * omega) ** (form.order - part.quantity.order)
+    settings = {"n_bootstrap": n_bootstrap, "seed": seed, "form": form.value,
+                "max_fit_error": max_fit_error}
+    power = np.abs(measured * to_form) ** 2
+    k, n_half = _gates.half_power_lines(power)
+    if n_half < _gates.MIN_HALF_POWER_LINES and 0 < k < power.size - 1:
+        if not allow_unresolved:
+            raise FitError(
+                f"{method} fit in band [{key[0]:g}, {key[1]:g}] Hz: the peak at "
+                f"{part.freq[k]:g} Hz has {n_half} line(s) at or above half its power, so its "
+                f"half-power bandwidth is below {(n_half + 1) * part.df:g} Hz, against the "
+                f"line spacing {part.df:g} Hz; {method} needs "
+                f"{_gates.MIN_HALF_POWER_LINES} lines to read a bandwidth (finer line "
+                "spacing, or method sdof); allow_unresolved reports zeta as an upper bound",
+                band=key,
+            )
+        return _unresolved(part, key, method, float(part.freq[k]), settings)
     omega_n, zeta, a_const = core(omega, measured * to_form, key)
     covariance = np.zeros((8, 8))
     if n_bootstrap > 0:
@@ -672,8 +783,8 @@ def _fit_by_core(
                 band=key,
             )
         covariance[:4, :4] = np.cov(np.array(samples).T)
-    settings = {"n_bootstrap": n_bootstrap, "seed": seed, "form": form.value}
-    return _finish(part, key, method, omega_n, zeta, a_const, covariance, settings=settings)
+    return _finish(part, key, method, omega_n, zeta, a_const, covariance, settings=settings,
+                   allow_unresolved=allow_unresolved, max_fit_error=max_fit_error)
 
 
 # -- public fits ---------------------------------------------------------------------------
@@ -687,6 +798,8 @@ def fit_peak(
     input: str | None = None,
     n_bootstrap: int = 100,
     seed: int = 0,
+    allow_unresolved: bool = False,
+    max_fit_error: float = _gates.POOR_FIT_ERROR,
 ) -> ModeEstimate:
     """Peak-amplitude fit: a quadratic in ``omega^2`` to ``1 / |H|^2`` at the top of the peak.
 
@@ -702,6 +815,11 @@ def fit_peak(
         Noisy copies used for the standard deviations (0: none, the covariance is zero).
     seed : int
         Seed of the noise of those copies (the result is deterministic).
+    allow_unresolved : bool
+        Return a peak the lines do not resolve with ``zeta`` an upper bound (flag
+        ``"unresolved"``) instead of refusing it (module docstring).
+    max_fit_error : float
+        Fit error [1] above which the result has ``quality = "poor"``.
 
     Returns
     -------
@@ -712,12 +830,13 @@ def fit_peak(
     ------
     FitError
         Band outside the FRF or with too few lines, no peak inside the band, a peak not
-        resonance-shaped or sampled by fewer than 3 lines above half power.
+        resonance-shaped, or not resolved (fewer than 3 lines above half power) unless
+        ``allow_unresolved``.
     ChannelError
         Unknown or ambiguous pair, or an output that is not a motion.
     """
     return _fit_by_core(frf, band, output, input, _peak_core, FRFQuantity.RECEPTANCE, "peak",
-                        n_bootstrap, seed)
+                        n_bootstrap, seed, allow_unresolved, max_fit_error)
 
 
 def fit_half_power(
@@ -728,14 +847,17 @@ def fit_half_power(
     input: str | None = None,
     n_bootstrap: int = 100,
     seed: int = 0,
+    allow_unresolved: bool = False,
+    max_fit_error: float = _gates.POOR_FIT_ERROR,
 ) -> ModeEstimate:
     """Half-power bandwidth fit on the mobility (exact for a viscous SDOF).
 
     Parameters and errors are those of :func:`fit_peak`; the band must hold both half-power
-    points (else :class:`~modalid.errors.FitError`). ``method="halfpower"``.
+    points (else :class:`~modalid.errors.FitError`) and the peak at least 3 lines above half
+    power. ``method="halfpower"``.
     """
     return _fit_by_core(frf, band, output, input, _half_power_core, FRFQuantity.MOBILITY,
-                        "halfpower", n_bootstrap, seed)
+                        "halfpower", n_bootstrap, seed, allow_unresolved, max_fit_error)
 
 
 def fit_circle(
@@ -746,6 +868,8 @@ def fit_circle(
     input: str | None = None,
     n_bootstrap: int = 100,
     seed: int = 0,
+    allow_unresolved: bool = False,
+    max_fit_error: float = _gates.POOR_FIT_ERROR,
 ) -> ModeEstimate:
     """Kennedy-Pancu circle fit on the mobility (viscous damping).
 
@@ -753,7 +877,7 @@ def fit_circle(
     points, which start the angle fit. ``method="circle"``.
     """
     return _fit_by_core(frf, band, output, input, _circle_core, FRFQuantity.MOBILITY,
-                        "circle", n_bootstrap, seed)
+                        "circle", n_bootstrap, seed, allow_unresolved, max_fit_error)
 
 
 def fit_sdof(
@@ -763,6 +887,8 @@ def fit_sdof(
     output: str | None = None,
     input: str | None = None,
     residuals: bool = True,
+    allow_unresolved: bool = False,
+    max_fit_error: float = _gates.POOR_FIT_ERROR,
 ) -> ModeEstimate:
     """Least-squares SDOF rational-fraction fit with residual terms (module docstring).
 
@@ -776,6 +902,11 @@ def fit_sdof(
         Channel names of the pair; may be left out when the FRF has only one.
     residuals : bool
         Fit the complex upper and lower residual terms (``u``, ``l``).
+    allow_unresolved : bool
+        Return a fitted half-power bandwidth below the line spacing as a mode with ``zeta``
+        an upper bound (flag ``"unresolved"``) instead of refusing it.
+    max_fit_error : float
+        Fit error [1] above which the result has ``quality = "poor"``.
 
     Returns
     -------
@@ -786,11 +917,13 @@ def fit_sdof(
     Raises
     ------
     FitError
-        Band outside the FRF or with too few lines, no peak inside the band, or a fit that
-        does not converge to a damped mode inside the band.
+        Band outside the FRF or with too few lines, no peak inside the band, a fit that
+        does not converge to a damped mode inside the band, or a fitted half-power
+        bandwidth below the line spacing unless ``allow_unresolved``.
     ChannelError
         Unknown or ambiguous pair, or an output that is not a motion.
     """
+    max_fit_error = _gates.check_max_fit_error(max_fit_error)
     part, key = _prepare(frf, band, output, input)
     measured = part.values[0, 0]
     omega = part.omega
@@ -812,6 +945,7 @@ def fit_sdof(
         part, key, "sdof", float(lsq.omega_n[0]), float(lsq.zeta[0]), a_const,
         lsq.cov_pairs[0, 0], upper=upper, lower=lower,
         settings={"residuals": residuals, "n_iterations": lsq.n_iterations},
+        allow_unresolved=allow_unresolved, max_fit_error=max_fit_error,
     )
 
 

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["PoleCluster", "StabilizationChart", "select_poles"]
+__all__ = ["PoleCluster", "RejectedPole", "StabilizationChart", "select_poles"]
 
 # default stability tolerances (module docstring), shared with the MDOF fit's keywords
 F_TOL = 0.01
@@ -216,6 +216,34 @@ class PoleCluster:
     f_n_spread: float
     zeta_spread: float
     fraction: float
+
+
+@dataclass(frozen=True, slots=True)
+class RejectedPole:
+    """A stable column of a chart that was not taken as a mode, and why.
+
+    Parameters
+    ----------
+    f_n : float
+        Natural frequency of the column's representative pole [Hz] (as fitted).
+    zeta : float
+        Its damping ratio [1].
+    fraction : float
+        Share of the chart's orders in which the column has a member.
+    reason : str
+        Why it was not selected (too few orders, too heavily damped, merged into a
+        neighbour, not resolved by the lines).
+    """
+
+    f_n: float
+    zeta: float
+    fraction: float
+    reason: str
+
+    def to_dict(self) -> dict[str, float | str]:
+        """JSON-ready entry (``f_n`` in Hz)."""
+        return {"f_n": self.f_n, "zeta": self.zeta, "fraction": self.fraction,
+                "reason": self.reason}
 
 
 def select_poles(
