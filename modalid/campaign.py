@@ -202,6 +202,10 @@ def run_test(spec: TestSpec) -> TestResult:
             )
         frf = _estimate(record, spec)
         mode, fit = _fit(frf, spec)
+        if mode.quality == "poor":
+            logger.warning("test %s: fit error %.2g of the %s fit in %s Hz is above %g: "
+                           "quality poor", spec.id, mode.fit_error, mode.method, spec.band,
+                           mode.settings.get("max_fit_error", 0.2))
         stiffness = pod_stiffness(frf, mode, pod_length=length)
     except ModalidError as err:
         logger.warning("test %s failed: %s", spec.id, err)

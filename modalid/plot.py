@@ -277,6 +277,7 @@ def plot_stabilization(
     band: tuple[float, float] | None = None,
     ax: Axes | None = None,
     title: str | None = None,
+    rejected: ArrayLike | None = None,
 ) -> Figure:
     """Stabilization chart: poles by model order over frequency, stability by symbol.
 
@@ -305,6 +306,9 @@ def plot_stabilization(
         Axes to draw into.
     title : str, optional
         Axes title.
+    rejected : array_like, optional
+        Frequencies [Hz] of stable columns that were not selected (``ModalFit.rejected``),
+        marked by grey dotted lines; their reasons are listed beside the chart.
 
     Returns
     -------
@@ -349,6 +353,10 @@ def plot_stabilization(
     if selected is not None:
         for f in np.atleast_1d(np.asarray(selected, dtype=float)):
             ax.axvline(f, color="tab:red", lw=0.9, ls="--")
+    if rejected is not None:
+        for k, f in enumerate(np.atleast_1d(np.asarray(rejected, dtype=float))):
+            ax.axvline(f, color="0.35", lw=0.9, ls=":",
+                       label="stable, not selected" if k == 0 else None)
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("model order [1]")
     if band is not None:

@@ -42,8 +42,11 @@ Automatic selection (:func:`fit_mdof`), beyond the clusters of
   half-width ``zeta f_n`` of the lighter-damped one, are one peak the estimator split, unless
   their participation vectors differ (MAC below :data:`DOUBLET_MAC`): the one stable over
   fewer orders is merged into the other. A close pair 3 % apart with 1 % damping is two.
-* Rejected columns. Every column stable over at least half of ``min_fraction`` that is not a
-  selected mode is listed in :attr:`ModalFit.rejected` with the reason.
+* Weak modes (wide dynamic range). A column stable over at least half of ``min_fraction``
+  but not selected is checked by a single-mode fit around it (``_confirmed_locally``: why a
+  sub-band check and not a weighting is argued there); a confirmed one is a mode.
+* Rejected columns. Every other such column is listed in :attr:`ModalFit.rejected` with the
+  reason.
 """
 
 from __future__ import annotations
@@ -760,7 +763,13 @@ def fit_mdof(
             f"half-power bandwidth {2 * c.zeta * c.f_n:.3g} Hz below the line spacing "
             f"{df:g} Hz: not resolved") for c in narrow]
         clusters = [c for c in clusters if c not in narrow]
-    rejected += _unselected_columns(chart, selected, min_fraction, zeta_max)
+    columns = _unselected_columns(chart, selected, min_fraction, zeta_max)
+    confirmed = [_confirmed_locally(frf, chart, column) if column.zeta <= zeta_max else None
+                 for column in columns]
+    clusters = sorted([*clusters, *(c for c in confirmed if c is not None)],
+                      key=lambda c: c.f_n)
+    rejected += [column for column, local in zip(columns, confirmed, strict=True)
+                 if local is None]
     if not clusters:
         raise FitError(
             f"no pole is stable over {min_fraction:.0%} of the model orders "
@@ -820,12 +829,57 @@ def _merge_doublets(
     return kept, rejected
 
 
+LOCAL_HALF_WIDTHS = 4.0  # local check of a weak column: f_n (1 -+ 4 zeta), in half-widths
+
+
+def _confirmed_locally(frf: FRF, chart: StabilizationChart,
+                       column: RejectedPole) -> PoleCluster | None:
+    """The pole of a weak stable column, when a single-mode fit around it confirms it.
+
+    Over a wide band the (p)LSCF equations are dominated by the strongest modes: a weak,
+    well-damped mode beside modes tens of dB stronger shows as a column in the chart but
+    stabilizes over too few orders to be selected. Around it, over ``f_n (1 -+ 4 zeta)`` (at
+    least 10 lines each side), it is the strongest feature: the rational-fraction fit of
+    :func:`~modalid.identify.sdof.fit_sdof` (with residual terms for everything else) on the
+    output / input pair with the largest response there must converge to a resolved mode of
+    good quality within 1 % in frequency and 25 % in damping of the column. Then the column
+    joins the selection and the final LSFD fit, over the whole band, refines it with the
+    others; otherwise it stays in ``rejected``.
+
+    This sub-band check was chosen over a frequency-dependent weighting of the FRF matrix:
+    weighting changes the estimate of every mode of every fit, while this touches only the
+    columns the full-band chart itself shows stable, so no other result moves; and a noise
+    column, which has no resonance shape, fails the fit-quality gate.
+    """
+    from modalid.identify.sdof import fit_sdof
+
+    half = max(LOCAL_HALF_WIDTHS * column.zeta * column.f_n, 10 * frf.df)
+    band = (max(chart.band[0], column.f_n - half), min(chart.band[1], column.f_n + half))
+    try:
+        part = band_lines(frf, band)
+        peak = np.abs(part.values).max(axis=-1)
+        o, i = np.unravel_index(int(np.argmax(peak)), peak.shape)
+        mode = fit_sdof(frf, band, output=part.outputs[o].name, input=part.inputs[i].name)
+    except (FitError, ChannelError):
+        return None
+    # the column is as fitted (window damping included): compare like with like
+    omega_fit, zeta_fit = _modal.from_pole(np.array([mode.pole - part.window_decay_rate]))
+    f_fit = float(omega_fit[0] / (2 * np.pi))
+    if (mode.quality != "good" or abs(f_fit - column.f_n) > 0.01 * column.f_n
+            or abs(float(zeta_fit[0]) - column.zeta) > 0.25 * column.zeta):
+        return None
+    pole = complex(_modal.pole(omega_fit, zeta_fit)[0])
+    return PoleCluster(f_n=f_fit, zeta=float(zeta_fit[0]), pole=pole, participation=None,
+                       members=np.zeros(0, dtype=np.int64), f_n_spread=float("nan"),
+                       zeta_spread=float("nan"), fraction=column.fraction)
+
+
 def _unselected_columns(
     chart: StabilizationChart, selected: Sequence[PoleCluster], min_fraction: float,
     zeta_max: float,
 ) -> list[RejectedPole]:
-    """Stable columns (over half of ``min_fraction`` of the orders) that are not modes."""
-    columns = select_poles(chart, min_fraction=min_fraction / 2, zeta_max=1.0)
+    """Stable columns (over a quarter of ``min_fraction`` of the orders) that are not modes."""
+    columns = select_poles(chart, min_fraction=min_fraction / 4, zeta_max=1.0)
     out = []
     for column in columns:
         if any(abs(column.f_n - c.f_n) <= 0.005 * c.f_n for c in selected):

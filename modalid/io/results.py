@@ -147,7 +147,8 @@ def _test_to_dict(test: TestResult, folder: Path) -> dict[str, Any]:
         entry.pop("units")
     if test.survey is not None:
         survey = test.survey.to_dict()
-        entry["survey"] = {key: survey[key] for key in ("method", "band", "synthesis_error")}
+        entry["survey"] = {key: survey[key] for key in ("method", "band", "synthesis_error",
+                                                        "quality", "rejected")}
         entry["survey"]["modes"] = [
             {key: mode[key] for key in ("f_n", "zeta", "f_n_std", "zeta_std")}
             for mode in survey["modes"]

@@ -55,6 +55,13 @@ def _flags(test: TestResult) -> list[tuple[str, str]]:
         low = float(test.frf.coherence[0, band].min()) if band.any() else 1.0
         level = "warning" if low < 0.9 else "ok"
         flags.append((level, f"minimum coherence in the fit band {low:.3f}"))
+    if test.mode is not None and test.mode.quality == "poor":
+        flags.append(("warning", f"fit error {test.mode.fit_error:.2g} of the {test.mode.method} "
+                      f"fit is above {test.mode.settings.get('max_fit_error', 0.2):g}: "
+                      "quality poor (the model does not describe the band)"))
+    if test.survey is not None and test.survey.quality == "poor":
+        flags.append(("warning", f"survey synthesis error {test.survey.synthesis_error:.2g}: "
+                      "quality poor (a mode missed?)"))
     if not flags:
         flags.append(("ok", "no data-quality flags"))
     return flags
@@ -100,7 +107,8 @@ def _test_section(report: HtmlReport, test: TestResult, entry: dict[str, Any],
                     f"{spec.band[0]:g}-{spec.band[1]:g} Hz overlaid",
         )
     if test.fit is not None and test.fit.chart is not None:
-        report.figure(plot_stabilization(test.fit.chart, frf=test.frf, selected=test.fit.f_n),
+        report.figure(plot_stabilization(test.fit.chart, frf=test.frf, selected=test.fit.f_n,
+                                         rejected=[pole.f_n for pole in test.fit.rejected]),
                       caption=f"Test {spec.id}: stabilization chart")
     if test.mode is not None and "modes" in entry:
         units, scale = _shown({c: MODE_UNITS.get(c, "1") for c in _MODE_COLUMNS
@@ -125,10 +133,16 @@ def _test_section(report: HtmlReport, test: TestResult, entry: dict[str, Any],
             "the stable poles (no frequencies given), for context: further pod modes and how "
             "far they are from the axial mode. K_T comes from the fit above."
         )
+        rejected = test.survey.rejected
         report.figure(plot_stabilization(test.survey.chart, frf=test.frf,
-                                         selected=test.survey.f_n),
+                                         selected=test.survey.f_n,
+                                         rejected=[pole.f_n for pole in rejected]),
                       caption=f"Test {spec.id}: stabilization chart over {band[0]:g}-"
-                              f"{band[1]:g} Hz (selected poles marked)")
+                              f"{band[1]:g} Hz (selected poles marked, stable columns not "
+                              "selected dotted)")
+        if rejected:
+            report.flags([("info", f"stable column at {pole.f_n:.6g} Hz not selected: "
+                           f"{pole.reason}") for pole in rejected])
         report.table(
             entry["survey"]["modes"],
             columns=["f_n", "zeta"],
