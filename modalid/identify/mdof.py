@@ -755,7 +755,14 @@ def fit_mdof(
                            zeta_tol=zeta_tol, mac_min=mac_min)
     selected = select_poles(chart, min_fraction=min_fraction, zeta_max=zeta_max)
     df = band_lines(frf, band).df
-    clusters, rejected = _merge_doublets(selected, df)
+    columns = _unselected_columns(chart, selected, min_fraction, zeta_max)
+    confirmed = [_confirmed_locally(frf, chart, column) if column.zeta <= zeta_max else None
+                 for column in columns]
+    rejected = [column for column, local in zip(columns, confirmed, strict=True)
+                if local is None]
+    clusters, merged = _merge_doublets(
+        [*selected, *(c for c in confirmed if c is not None)], df)
+    rejected += merged
     if not allow_unresolved:
         narrow = [c for c in clusters if 2 * c.zeta * c.f_n < df]
         rejected += [RejectedPole(
@@ -763,13 +770,6 @@ def fit_mdof(
             f"half-power bandwidth {2 * c.zeta * c.f_n:.3g} Hz below the line spacing "
             f"{df:g} Hz: not resolved") for c in narrow]
         clusters = [c for c in clusters if c not in narrow]
-    columns = _unselected_columns(chart, selected, min_fraction, zeta_max)
-    confirmed = [_confirmed_locally(frf, chart, column) if column.zeta <= zeta_max else None
-                 for column in columns]
-    clusters = sorted([*clusters, *(c for c in confirmed if c is not None)],
-                      key=lambda c: c.f_n)
-    rejected += [column for column, local in zip(columns, confirmed, strict=True)
-                 if local is None]
     if not clusters:
         raise FitError(
             f"no pole is stable over {min_fraction:.0%} of the model orders "
