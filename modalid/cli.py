@@ -375,6 +375,9 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     if args.orders is not None and args.orders[0] > args.orders[1]:
         raise CommandLineError(
             f"--orders {args.orders[0]} {args.orders[1]}: need MIN <= MAX")
+    if args.groups and args.method in ("lscf", "plscf"):
+        raise CommandLineError(f"--groups: repeat uncertainty is given for the single-mode "
+                               f"methods, not --method {args.method}")
     frf = read_frf(path)
     if args.pod_length is not None:
         frf = replace(frf, pod_length=args.pod_length * 1e-3)
@@ -405,6 +408,8 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     else:
         mode = fit_mode(frf, band, method=args.method, output=args.output_channel,
                         input=args.input_channel, **gates)
+        if args.groups:
+            mode = _with_groups(mode, [Path(g) for g in args.groups], path)
         modes = [mode]
         stiffness = None
         if mode.is_resolved and mode.output.quantity.value in (
@@ -473,6 +478,28 @@ def _check_fit_input(path: Path, frf: Any, band: tuple[float, float],
     return n_lines
 
 
+def _with_groups(mode: Any, paths: list[Path], path: Path) -> Any:
+    """``mode`` with its std widened to the scatter between the FRFs of ``paths``."""
+    from modalid.identify.repeats import MIN_GROUPS, with_repeat_uncertainty
+    from modalid.io.read import read_frf
+
+    if len(paths) < MIN_GROUPS:
+        raise CommandLineError(f"--groups: {len(paths)} file(s); the scatter between groups "
+                               f"needs at least {MIN_GROUPS}")
+    groups = [read_frf(p) for p in paths]
+    first = groups[0]
+    for group_path, group in zip(paths, groups, strict=True):
+        if (group.freq.shape != first.freq.shape or not np.allclose(group.freq, first.freq)
+                or (group.output_names, group.input_names)
+                != (first.output_names, first.input_names)):
+            raise InputFileError(group_path, "--groups files must share one frequency axis "
+                                 f"and the channels of {paths[0]}")
+    try:
+        return with_repeat_uncertainty(mode, groups)
+    except ValueError as err:
+        raise InputFileError(path, f"--groups: {err}") from err
+
+
 def _value_text(value: float, std: float | None, unit: str, digits: int) -> str:
     """``value ± std unit`` rounded at the std's precision, or the value alone when the std
     is unknown."""
@@ -490,6 +517,8 @@ def _mode_line(mode: dict[str, Any]) -> str:
     else:
         zeta = _value_text(mode["zeta"], mode["zeta_std"], "", 4)
     line = f"f_n {f_n}  zeta {zeta}  fit error {mode['fit_error']:.2g}"
+    if mode.get("std_kind") == "repeats":
+        line += "  (std from the scatter between groups)"
     if mode.get("k_static") is not None:
         line += (f"  K_Dyn {_value_text(mode['k_dyn'], mode.get('k_dyn_std'), ' N/m', 4)}"
                  f"  K_St {_value_text(mode['k_static'], mode.get('k_static_std'), ' N/m', 4)}"
@@ -547,6 +576,10 @@ def _register_fit(sub: Any) -> None:
                      metavar="RATIO",
                      help="fit error ||H - H_fit|| / ||H|| [1] above which a fit is marked "
                           "quality poor, with a warning (default: 0.2)")
+    fit.add_argument("--groups", nargs="+", metavar="FRF_FILE",
+                     help="FRFs of the test's independent groups (each hit of an impact test, "
+                          "or blocks of averages): the std then covers the scatter between "
+                          "them (jackknife, at least 3; single-mode methods)")
     fit.add_argument("--strict", action="store_true",
                      help="exit 1 when a fit is flagged (quality poor, or zeta only a bound)")
     fit.add_argument("--pod-length", type=real(low=0.0, low_open=True, unit="mm"), metavar="MM",

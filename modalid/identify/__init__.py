@@ -16,6 +16,7 @@ from modalid.identify.mdof import (
     fit_mdof,
     mac,
 )
+from modalid.identify.repeats import with_repeat_uncertainty
 from modalid.identify.sdof import (
     MIN_LINES,
     ModeEstimate,
@@ -55,4 +56,5 @@ __all__ = [
     "fit_sdof",
     "mac",
     "select_poles",
+    "with_repeat_uncertainty",
 ]

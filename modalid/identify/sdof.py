@@ -116,6 +116,11 @@ _UNITS: Mapping[str, str] = MappingProxyType(
         "max_fit_error": "1",
         "flags": "text",  # labels, no unit
         "zeta_is_upper_bound": "bool",
+        "std_kind": "text",
+        "f_n_std_noise": "Hz",
+        "zeta_std_noise": "1",
+        "f_n_std_repeats": "Hz",
+        "zeta_std_repeats": "1",
     }
 )
 
@@ -163,6 +168,10 @@ class ModeEstimate:
         (``settings["max_fit_error"]``, module docstring).
     flags : tuple of str
         ``"unresolved"``: ``zeta`` is an upper bound (module docstring); ``"poor_fit"``.
+    std_kind : {"noise", "repeats"}
+        What the standard deviations measure: the noise of this FRF (the fit's own
+        covariance), or the scatter between groups of averages / hits where that is larger
+        (:func:`~modalid.identify.repeats.with_repeat_uncertainty`).
     """
 
     f_n: float
@@ -184,6 +193,7 @@ class ModeEstimate:
     settings: Mapping[str, Any] = field(default_factory=dict)
     quality: str = "good"
     flags: tuple[str, ...] = ()
+    std_kind: str = "noise"
 
     PARAMETERS: ClassVar[tuple[str, ...]] = (
         "f_n",
@@ -216,6 +226,8 @@ class ModeEstimate:
         if self.quality not in _gates.QUALITIES:
             raise ValueError(f"quality must be one of {_gates.QUALITIES}, got {self.quality!r}")
         object.__setattr__(self, "flags", tuple(self.flags))
+        if self.std_kind not in ("noise", "repeats"):
+            raise ValueError(f"std_kind must be 'noise' or 'repeats', got {self.std_kind!r}")
 
     @property
     def is_resolved(self) -> bool:
@@ -320,7 +332,13 @@ class ModeEstimate:
             "flags": list(self.flags),
             "zeta_is_upper_bound": not self.is_resolved,
             "max_fit_error": self.settings.get("max_fit_error", _gates.POOR_FIT_ERROR),
+            "std_kind": self.std_kind,
+            **{key: json_float(self.settings[key]) for key in _REPEAT_KEYS
+               if key in self.settings},
         }
+
+
+_REPEAT_KEYS = ("f_n_std_noise", "zeta_std_noise", "f_n_std_repeats", "zeta_std_repeats")
 
 
 def json_float(value: float) -> float | None:
