@@ -51,6 +51,7 @@ Automatic selection (:func:`fit_mdof`), beyond the clusters of
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -73,6 +74,8 @@ from modalid.identify.stabilization import (
     select_poles,
 )
 from modalid.records import Channel
+
+logger = logging.getLogger(__name__)
 
 __all__ = [
     "DEFAULT_ORDERS",
@@ -580,6 +583,7 @@ def fit_lsfd(
             omega, values, omega_n, zeta_fit, part.quantity.order, residuals=residuals,
             omega_bounds=(float(omega[0]), float(omega[-1])), band=key,
         )
+        _check_refinement(omega_n, zeta_fit, lsq, part.df, key)
         omega_n, zeta_fit, theta = lsq.omega_n, lsq.zeta, lsq.theta
         cov_pairs, residual = lsq.cov_pairs, lsq.residual
         order = np.argsort(omega_n)
@@ -673,6 +677,29 @@ def fit_lsfd(
         mode_flags=tuple(("unresolved",) if u else () for u in unresolved),
         rejected=rejected,
     )
+
+
+def _check_refinement(omega_n: NDArray[np.float64], zeta: NDArray[np.float64],
+                      lsq: _modal.ModalLSQ, df: float, band: tuple[float, float]) -> None:
+    """Refuse a refinement that carried a pole away from where it started.
+
+    A refined pole stays within its own half-power bandwidth (or two lines) of the start and
+    within a factor 3 in damping; one that travels further was pulled by a mode the model
+    lacks (a heavily damped one left out of the selection, say), and its result describes
+    neither.
+    """
+    f0, f1 = omega_n / (2 * np.pi), np.sort(lsq.omega_n) / (2 * np.pi)
+    z1 = lsq.zeta[np.argsort(lsq.omega_n)]
+    reach = np.maximum(2 * zeta * f0, 2 * df)
+    moved = (np.abs(f1 - f0) > reach) | (z1 > 3 * zeta) | (z1 < zeta / 3)
+    if np.any(moved):
+        k = int(np.argmax(moved))
+        raise FitError(
+            f"refinement in band [{band[0]:g}, {band[1]:g}] Hz carried the pole at "
+            f"{f0[k]:.6g} Hz (zeta {zeta[k]:.3g}) to {f1[k]:.6g} Hz (zeta {z1[k]:.3g}): pulled "
+            "by a mode the model lacks",
+            band=band,
+        )
 
 
 def _reorder_theta(theta: NDArray[np.float64], order: NDArray[np.int64],
@@ -786,15 +813,24 @@ def fit_mdof(
         "references": ("outputs" if method == "plscf" and n_in > n_out
                        else "inputs" if method == "plscf" else "none"),
     }
-    return fit_lsfd(
-        frf, band,
-        [c.f_n for c in clusters], [c.zeta for c in clusters],
-        residuals=residuals, refine=refine,
-        f_n_std=[c.f_n_spread for c in clusters], zeta_std=[c.zeta_spread for c in clusters],
-        method=method, chart=chart, clusters=tuple(clusters), settings=settings,
-        allow_unresolved=allow_unresolved, max_fit_error=max_fit_error,
-        rejected=tuple(sorted(rejected, key=lambda p: p.f_n)),
-    )
+    arguments = {
+        "residuals": residuals,
+        "f_n_std": [c.f_n_spread for c in clusters],
+        "zeta_std": [c.zeta_spread for c in clusters],
+        "method": method, "chart": chart, "clusters": tuple(clusters),
+        "allow_unresolved": allow_unresolved, "max_fit_error": max_fit_error,
+        "rejected": tuple(sorted(rejected, key=lambda p: p.f_n)),
+    }
+    poles = ([c.f_n for c in clusters], [c.zeta for c in clusters])
+    try:
+        return fit_lsfd(frf, band, *poles, refine=refine, settings=settings, **arguments)
+    except FitError as err:
+        if not refine:
+            raise
+        # the selected poles stand; the refinement's failure is recorded, not hidden
+        settings["refine_failed"] = str(err)
+        logger.warning("%s; the unrefined poles are reported", err)
+        return fit_lsfd(frf, band, *poles, refine=False, settings=settings, **arguments)
 
 
 def _listed(rejected: Sequence[RejectedPole]) -> str:
