@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Any, ClassVar, Literal
 
@@ -914,14 +914,27 @@ def _unselected_columns(
     chart: StabilizationChart, selected: Sequence[PoleCluster], min_fraction: float,
     zeta_max: float,
 ) -> list[RejectedPole]:
-    """Stable columns (over a quarter of ``min_fraction`` of the orders) that are not modes."""
-    columns = select_poles(chart, min_fraction=min_fraction / 4, zeta_max=1.0)
+    """Columns of the chart that are not selected modes.
+
+    Stable columns (in frequency, damping and vector) over a quarter of ``min_fraction`` of
+    the orders; and columns stable in frequency and vector over ``min_fraction`` of the
+    orders whose damping scatters more than the chart's tolerance (a mode where the noise is
+    high, below the band of good coherence).
+    """
+    columns = list(select_poles(chart, min_fraction=min_fraction / 4, zeta_max=1.0))
+    loose = replace(chart, is_stable_damping=chart.is_stable_frequency)
+    scattered = [c for c in select_poles(loose, min_fraction=min_fraction, zeta_max=1.0,
+                                         cluster_zeta_tol=0.5)
+                 if not any(abs(c.f_n - other.f_n) <= 0.005 * other.f_n for other in columns)]
     out = []
-    for column in columns:
+    for column in [*columns, *scattered]:
         if any(abs(column.f_n - c.f_n) <= 0.005 * c.f_n for c in selected):
             continue
         if column.zeta > zeta_max:
             reason = f"zeta {column.zeta:.3g} above zeta_max {zeta_max:g}"
+        elif column in scattered:
+            reason = (f"stable in frequency over {column.fraction:.0%} of the orders, its "
+                      f"damping scattering beyond zeta_tol; not confirmed by a single-mode fit")
         else:
             reason = (f"stable in {column.fraction:.0%} of the orders, below min_fraction "
                       f"{min_fraction:.0%}")

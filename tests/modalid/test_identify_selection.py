@@ -94,3 +94,12 @@ def test_rejected_columns_are_listed_and_marked(caplog):
 def test_refinement_that_runs_away_is_refused():
     with pytest.raises(FitError, match="carried the pole at 300 Hz"):
         fit_lsfd(_with_heavy_mode(), (100.0, 1000.0), [300.0], [0.01], refine=True)
+
+
+def test_noisy_mode_below_the_coherent_band_is_found_in_a_narrow_band(closed_frf):
+    # 900-1500 Hz holds only the weak 1180 Hz mode, where the coherence is below 0.9: its
+    # damping scatters over the orders (no column stable in damping), its frequency does not;
+    # a single-mode fit confirms it. Noise there is ~5 % of the FRF: f_n to 0.2 %, zeta to 5 %
+    fit = fit_mdof(closed_frf, (900.0, 1500.0), method="plscf", orders=range(2, 41, 2))
+    np.testing.assert_allclose(fit.f_n, [1180.0], rtol=2e-3)
+    np.testing.assert_allclose(fit.zeta, [0.020], rtol=0.05)
