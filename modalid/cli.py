@@ -535,6 +535,8 @@ def _fit_warnings(path: Path, payload: dict[str, Any], modes: list[Any], fit: An
               f"--max-fit-error {max_fit_error:g}: quality poor, the model does not describe "
               "the band (a mode missed?)", file=sys.stderr)
         flagged = True
+    if fit is not None and fit.settings.get("refine_failed"):
+        flagged = True  # the refusal was logged as a warning line; the poles are unrefined
     for mode in modes:
         if fit is None and mode.quality == "poor":
             print(f"modalid: warning: {path}: {mode.method} fit at {mode.f_n:.6g} Hz has fit "
@@ -581,7 +583,8 @@ def _register_fit(sub: Any) -> None:
                           "or blocks of averages): the std then covers the scatter between "
                           "them (jackknife, at least 3; single-mode methods)")
     fit.add_argument("--strict", action="store_true",
-                     help="exit 1 when a fit is flagged (quality poor, or zeta only a bound)")
+                     help="exit 1 when a fit is flagged (quality poor, zeta only a bound, or a "
+                          "refinement refused)")
     fit.add_argument("--pod-length", type=real(low=0.0, low_open=True, unit="mm"), metavar="MM",
                      help="pod length of the test [mm]: labels K_St / C in the output (they "
                           "do not depend on it); default: the FRF file's pod length, if any")

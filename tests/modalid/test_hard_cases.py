@@ -100,9 +100,13 @@ def check(case: Case, fit) -> list[str]:
     matched = set()
     for f, z in zip(truth_f, truth_z, strict=True):
         k = int(np.argmin(np.abs(fit.f_n - f)))
-        if abs(fit.f_n[k] - f) > F_TOL * f:
+        error = abs(fit.f_n[k] - f)
+        if error > 0.01 * f:
             problems.append(f"mode at {f:g} Hz not found (nearest {fit.f_n[k]:.6g} Hz)")
             continue
+        if error > F_TOL * f:
+            problems.append(f"mode at {f:g} Hz: f_n {fit.f_n[k]:.6g} Hz, off by "
+                            f"{100 * error / f:.3f} % ({error / fit.f_n_std[k]:.1f} std)")
         matched.add(k)
         if abs(fit.zeta[k] - z) > ZETA_TOL * z:
             problems.append(f"mode at {f:g} Hz: zeta {fit.zeta[k]:.5g}, truth {z:g}")
