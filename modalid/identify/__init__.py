@@ -5,15 +5,18 @@ FRF in, :class:`ModeEstimate` (one mode of one output / input pair) or :class:`M
 stiffness.
 """
 
+from modalid.identify._gates import POOR_FIT_ERROR
 from modalid.identify.mdof import (
     DEFAULT_ORDERS,
     MdofMethod,
     ModalFit,
+    default_orders,
     estimate_poles,
     fit_lsfd,
     fit_mdof,
     mac,
 )
+from modalid.identify.repeats import with_repeat_uncertainty
 from modalid.identify.sdof import (
     MIN_LINES,
     ModeEstimate,
@@ -24,17 +27,25 @@ from modalid.identify.sdof import (
     fit_peak,
     fit_sdof,
 )
-from modalid.identify.stabilization import PoleCluster, StabilizationChart, select_poles
+from modalid.identify.stabilization import (
+    PoleCluster,
+    RejectedPole,
+    StabilizationChart,
+    select_poles,
+)
 
 __all__ = [
     "DEFAULT_ORDERS",
     "MIN_LINES",
+    "POOR_FIT_ERROR",
     "MdofMethod",
     "ModalFit",
     "ModeEstimate",
     "PoleCluster",
+    "RejectedPole",
     "SdofMethod",
     "StabilizationChart",
+    "default_orders",
     "estimate_poles",
     "fit_circle",
     "fit_half_power",
@@ -45,4 +56,5 @@ __all__ = [
     "fit_sdof",
     "mac",
     "select_poles",
+    "with_repeat_uncertainty",
 ]

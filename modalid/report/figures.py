@@ -111,9 +111,10 @@ def campaign_figures(result: CampaignResult, *, dpi: float = FIGURE_DPI
         if test.fit is not None and test.fit.chart is not None:
             figures[f"chart-{key}"] = renderer.submit(
                 plot_stabilization, test.fit.chart, frf=test.frf, selected=test.fit.f_n,
-                dpi=dpi)
+                rejected=[pole.f_n for pole in test.fit.rejected], dpi=dpi)
         if test.survey is not None and test.survey.chart is not None:
             figures[f"survey-{key}"] = renderer.submit(
                 plot_stabilization, test.survey.chart, frf=test.frf,
-                selected=test.survey.f_n, dpi=dpi)
+                selected=test.survey.f_n,
+                rejected=[pole.f_n for pole in test.survey.rejected], dpi=dpi)
     return figures
