@@ -251,6 +251,7 @@ def _progress_bar(label: str) -> Callable[[int, int], None]:
 
 
 def _cmd_frf(args: argparse.Namespace) -> int:
+    from modalid._cli_impact import check_channels, estimate_impact, wants_impact
     from modalid.estimate import estimate_frf, frf_from_spectra
     from modalid.io.read import read_record
     from modalid.spectral import average_spectra, cross_spectra
@@ -265,29 +266,57 @@ def _cmd_frf(args: argparse.Namespace) -> int:
                 f"least 2 samples needs df <= {record.fs / 1.5:g} Hz")
     inputs = args.force or list(first.channels_of(Quantity.FORCE, Quantity.MOMENT))
     outputs = args.response or [ch.name for ch in first.channels if ch.quantity.is_motion]
-    options = {"window": args.window, "nperseg": args.nperseg, "df": args.df,
+    if not inputs:
+        raise CommandLineError(
+            f"{paths[0]}: no force or moment channel (channels: "
+            f"{', '.join(first.channel_names)}); an FRF needs a measured input: name it with "
+            "--force, or give the channel's quantity in the file's header / sidecar")
+    impact, why = wants_impact(args, paths, records, inputs[0] if len(inputs) == 1 else None)
+    check_channels(paths, records, [*inputs, *outputs], impact=impact,
+                   keep_baseline=args.keep_baseline)
+    if impact:
+        print(why)
+        frf, lines = estimate_impact(args, paths, records,
+                                     inputs[0] if len(inputs) == 1 else None, outputs)
+        print("\n".join(lines))
+    else:
+        frf = _welch_frf(args, paths, records, inputs, outputs, estimate_frf,
+                         frf_from_spectra, average_spectra, cross_spectra)
+    written = write_frf(frf, Path(args.output), inputs=paths)
+    print(f"{written}: {frf.estimator} {frf.quantity.value} FRF, {frf.n_outputs} output(s) x "
+          f"{frf.n_inputs} input(s), {frf.freq.size} lines, df {frf.df:.4g} Hz, "
+          f"{frf.n_averages} {'hits' if impact else 'averages'}, {_coherence_summary(frf)}")
+    return 0
+
+
+def _coherence_summary(frf: Any) -> str:
+    """Where the coherence is >= 0.9; with one average it is undefined, and says so."""
+    if frf.n_averages is not None and frf.n_averages < 2:
+        return "coherence undefined (one average)"
+    band = _coherent_band(frf)
+    if band is None:
+        return "coherence below 0.9 everywhere"
+    return f"coherence >= 0.9 over {band[0]:g}-{band[1]:g} Hz"
+
+
+def _welch_frf(args: argparse.Namespace, paths: list[Path], records: list[Any],
+               inputs: list[str], outputs: list[str], *steps: Any) -> Any:
+    """Welch FRF of one record or of repeated runs (their spectra averaged)."""
+    estimate_frf, frf_from_spectra, average_spectra, cross_spectra = steps
+    options = {"window": args.window or "hann", "nperseg": args.nperseg, "df": args.df,
                "overlap": args.overlap, "n_averages": args.averages}
     if len(records) == 1:
-        frf = estimate_frf(first, inputs=inputs, outputs=outputs, estimator=args.estimator,
-                           progress=_progress_bar("frf"), **options)
-    else:  # repeated runs of one test: average their spectra, segment-weighted
-        spectra = [
-            cross_spectra(record, inputs, outputs,
-                          output_cross=args.estimator == "H2" and len(inputs) > 1,
-                          progress=_progress_bar(path.name), **options)
-            for path, record in zip(paths, records, strict=True)
-        ]
-        frf = replace(frf_from_spectra(average_spectra(spectra), estimator=args.estimator),
-                      pod_length=_common_pod_length(paths, records))
-    written = write_frf(frf, Path(args.output), inputs=paths)
-    band = _coherent_band(frf)
-    low = "below 0.9 everywhere" if band is None else f"{band[0]:g}-{band[1]:g} Hz"
-    print(
-        f"{written}: {frf.estimator} {frf.quantity.value} FRF, {frf.n_outputs} output(s) x "
-        f"{frf.n_inputs} input(s), {frf.freq.size} lines, df {frf.df:.4g} Hz, "
-        f"{frf.n_averages} averages, coherence >= 0.9 over {low}"
-    )
-    return 0
+        return estimate_frf(records[0], inputs=inputs, outputs=outputs,
+                            estimator=args.estimator, progress=_progress_bar("frf"), **options)
+    # repeated runs of one test: average their spectra, segment-weighted
+    spectra = [
+        cross_spectra(record, inputs, outputs,
+                      output_cross=args.estimator == "H2" and len(inputs) > 1,
+                      progress=_progress_bar(path.name), **options)
+        for path, record in zip(paths, records, strict=True)
+    ]
+    return replace(frf_from_spectra(average_spectra(spectra), estimator=args.estimator),
+                   pod_length=_common_pod_length(paths, records))
 
 
 def _common_pod_length(paths: list[Path], records: list[Any]) -> float | None:
@@ -307,6 +336,8 @@ def _common_pod_length(paths: list[Path], records: list[Any]) -> float | None:
 
 
 def _register_frf(sub: Any) -> None:
+    from modalid._cli_impact import add_impact_options
+
     frf = sub.add_parser("frf", help="estimate FRFs and coherence (Welch averaging)")
     frf.add_argument("records", nargs="+", metavar="RECORD",
                      help="one or more records of the same test; several are averaged")
@@ -331,13 +362,15 @@ def _register_frf(sub: Any) -> None:
                                  "apart)")
     resolution.add_argument("--nperseg", type=integer(low=2), metavar="N",
                             help="segment length [samples], instead of --df (df = fs / N)")
-    frf.add_argument("--window", choices=("hann", "rect", "force-exponential"), default="hann",
-                     help="segment window:\n"
+    frf.add_argument("--window", choices=("hann", "rect", "force-exponential"), default=None,
+                     help="segment window (default: hann). An impact test gets a force window "
+                          "and, when a response has not decayed, an exponential one:\n"
                           "hann = random excitation, 50 %% overlap\n"
                           "rect = periodic random with segments of whole periods (no leakage, "
                           "no overlap)\n"
-                          "force-exponential = impact tests (no overlap); the decay is "
-                          "recorded and removed by every fit")
+                          "force-exponential = impact test: one frame per hit, force window, "
+                          "exponential window when a response has not decayed (or "
+                          "--decay-rate); its decay is recorded and removed by every fit")
     frf.add_argument("--overlap", type=real(low=0.0, high=1.0, high_open=True), default=None,
                      metavar="FRACTION",
                      help="segment overlap, a fraction in [0, 1) (default: 0.5 for hann, "
@@ -345,6 +378,7 @@ def _register_frf(sub: Any) -> None:
     frf.add_argument("--averages", type=integer(low=1), default=None, metavar="N",
                      help="average at most N segments [1] (default: every segment of the "
                           "record)")
+    add_impact_options(frf)
     frf.set_defaults(func=_cmd_frf)
 
 

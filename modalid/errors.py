@@ -13,11 +13,14 @@ __all__ = [
     "CommandLineError",
     "ExtrapolationError",
     "FitError",
+    "ImpactError",
+    "ImpactWarning",
     "InputFileError",
     "LowCoherenceWarning",
     "ManifestError",
     "ModalidError",
     "ModalidWarning",
+    "OffsetWarning",
     "OutputPathError",
     "PodTableError",
     "PodTableOrderWarning",
@@ -135,3 +138,17 @@ class ClippedChannelWarning(ModalidWarning):
 
 class CommandLineError(ModalidError, ValueError):
     """A command-line argument is not usable (names the option and the value)."""
+
+
+class ImpactError(ModalidError, ValueError):
+    """An impact test cannot be processed: no hit above the trigger, every hit rejected,
+    records of different sampling rates (names the file and the hit where known)."""
+
+
+class ImpactWarning(ModalidWarning):
+    """An impact-test fact the user must know: hits rejected or kept, an impulsive force
+    processed as asked, an exponential window added."""
+
+
+class OffsetWarning(ModalidWarning):
+    """A channel carries an offset that the chosen window and detrending do not remove."""

@@ -8,6 +8,7 @@ The spectra come from :func:`modalid.spectral.cross_spectra` (Welch, scipy conve
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
@@ -15,7 +16,8 @@ from numpy.typing import NDArray
 
 from modalid.errors import ChannelError
 from modalid.frf import FRF, FRFQuantity
-from modalid.records import Channel, RecordLike, Source
+from modalid.impact import ImpactSettings, ImpactSpectra, impact_spectra
+from modalid.records import Channel, Record, RecordLike, Source
 from modalid.spectral import (
     CrossSpectra,
     Detrend,
@@ -25,7 +27,7 @@ from modalid.spectral import (
     cross_spectra,
 )
 
-__all__ = ["estimate_frf", "frf_from_spectra"]
+__all__ = ["estimate_frf", "estimate_impact_frf", "frf_from_spectra"]
 
 FRFEstimator = Literal["H1", "H2", "Hv"]
 
@@ -433,3 +435,65 @@ def _frf_quantity(
             path,
         )
     return FRFQuantity.from_order(next(iter(orders)))
+
+
+def estimate_impact_frf(
+    records: Sequence[Record] | Record,
+    *,
+    force: str | None = None,
+    outputs: Sequence[str] | str | None = None,
+    estimator: FRFEstimator = "H1",
+    settings: ImpactSettings | None = None,
+) -> tuple[FRF, ImpactSpectra]:
+    """FRF of an impact (hammer) test: one frame per hit, averaged over every hit.
+
+    Parameters
+    ----------
+    records : Record or sequence of Record
+        The records of one test; each may hold several hits (:mod:`modalid.impact`).
+    force : str, optional
+        The hammer's channel. Default: the only force channel.
+    outputs : str or sequence of str, optional
+        Response channels; default every motion channel.
+    estimator : {"H1", "H2", "Hv"}
+        See :func:`estimate_frf`.
+    settings : ImpactSettings, optional
+        Trigger, frame, windows and checks; default ``ImpactSettings()``.
+
+    Returns
+    -------
+    frf : FRF
+        ``n_averages`` = hits used; ``window_decay_rate`` = the exponential window's rate;
+        no coherence with one hit (it is undefined); every hit and its checks in
+        ``source.settings["impact"]``.
+    impact : ImpactSpectra
+        The hits, accepted or rejected with their reasons, and the notes.
+
+    Raises
+    ------
+    ChannelError
+        If there is no force channel or several and none is named, or a channel is
+        missing or of the wrong kind.
+    ImpactError
+        See :func:`modalid.impact.impact_spectra`.
+    """
+    records = [records] if isinstance(records, Record) else list(records)
+    first = records[0]
+    path = _path_of(first)
+    if force is None:
+        loads = _default_inputs(first, path)
+        if len(loads) > 1:
+            raise ChannelError(loads[1], f"an impact test has one hammer channel; the record "
+                               f"has {len(loads)} load channels ({', '.join(loads)}): name "
+                               "the hammer's", path)
+        force = loads[0]
+    out_names = _names(outputs) if outputs is not None else _default_outputs(first, path)
+    quantity = FRFQuantity(_frf_quantity(first, [force], out_names, path))
+    impact = impact_spectra(records, force, out_names, settings)
+    frf = frf_from_spectra(impact.spectra, estimator=estimator, quantity=quantity,
+                           parent=first.source, pod_length=first.pod_length)
+    parents = tuple(r.source for r in records if r.source is not None)
+    source = Source(settings={**frf.source.settings, "impact": impact.to_dict()},
+                    parents=parents) if frf.source is not None else None
+    return replace(frf, source=source,
+                   coherence=frf.coherence if impact.n_used > 1 else None), impact

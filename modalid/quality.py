@@ -17,7 +17,9 @@ Flags
     Flat tops at the channel's extreme value: a run of at least ``clip_run`` consecutive
     samples equal to the maximum (or minimum), or at least ``clip_fraction`` of the samples
     (and ``clip_run`` of them) equal to it. A clean random or swept signal reaches its
-    extreme once; an ADC or amplifier at its range limit sits there.
+    extreme once; an ADC or amplifier at its range limit sits there. An extreme within
+    ``REST_SIDE`` of the signal's span from its mean is its rest value, not a limit: a
+    hammer's force sits at its minimum between hits.
 ``"dc_offset"``
     ``|mean| > dc_ratio * std``: a bias large against the dynamic signal (offset drift,
     no AC coupling, a sensor not zeroed).
@@ -41,6 +43,7 @@ __all__ = ["ChannelQuality", "RecordQuality", "assess_quality", "require_usable"
 CLIP_RUN = 5  # consecutive samples at the extreme value that make a flat top
 CLIP_FRACTION = 0.01  # fraction of samples at the extreme value that flags clipping
 DC_RATIO = 0.2  # |mean| / std above which a DC offset is flagged
+REST_SIDE = 0.25  # an extreme this close to the mean, in units of max - min, is a rest value
 BLOCK = 1 << 16  # samples per block of the pass over a stream
 
 
@@ -65,7 +68,8 @@ class ChannelQuality:
     n_at_max, n_at_min : int
         Samples equal to ``maximum`` / ``minimum``.
     longest_run_at_extreme : int
-        Longest run of consecutive samples at ``maximum`` or ``minimum``.
+        Longest run of consecutive samples at ``maximum`` or ``minimum``, counting only an
+        extreme that is a limit, not the rest value (see ``"clipped"``).
     flags : tuple of str
         Any of ``"nonfinite"``, ``"dead"``, ``"clipped"``, ``"dc_offset"``.
     """
@@ -299,14 +303,18 @@ def _channel_quality(
     maximum = acc.high.value if has_data else float("nan")
     minimum = -acc.low.value if has_data else float("nan")
     flags: list[str] = []
+    longest = 0
     if acc.n_bad:
         flags.append("nonfinite")
     dead = not has_data or maximum == minimum
     if dead:
         flags.append("dead")
     else:
-        longest = max(acc.high.longest, acc.low.longest)
-        many = max(acc.high.count, acc.low.count)
+        span = maximum - minimum
+        sides = [side for side, extreme in ((acc.high, maximum), (acc.low, minimum))
+                 if abs(extreme - mean) >= REST_SIDE * span]
+        longest = max((side.longest for side in sides), default=0)
+        many = max((side.count for side in sides), default=0)
         if longest >= clip_run or (many >= clip_run and many >= clip_fraction * acc.n):
             flags.append("clipped")
         if abs(mean) > dc_ratio * std:
@@ -324,7 +332,7 @@ def _channel_quality(
         maximum=maximum,
         n_at_max=acc.high.count if not dead else acc.n,
         n_at_min=acc.low.count if not dead else acc.n,
-        longest_run_at_extreme=max(acc.high.longest, acc.low.longest),
+        longest_run_at_extreme=longest if not dead else acc.n,
         flags=tuple(flags),
     )
 
@@ -376,8 +384,8 @@ def require_usable(
             raise ChannelError(name, f"{item.n_nonfinite} NaN / inf samples", path)
         if "clipped" in item.flags:
             warnings.warn(
-                f"channel '{name}' looks clipped: {max(item.n_at_max, item.n_at_min)} samples "
-                f"at its extreme value, longest run {item.longest_run_at_extreme}",
+                f"channel '{name}' looks clipped: a run of {item.longest_run_at_extreme} "
+                "samples at its extreme value",
                 ClippedChannelWarning,
                 stacklevel=2,
             )

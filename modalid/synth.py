@@ -17,6 +17,7 @@ for a seed; the model and the seed travel in ``record.source.settings``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -414,6 +415,13 @@ def impact_record(
     pod_length: float | None = None,
     input_names: tuple[str, ...] | None = None,
     output_names: tuple[str, ...] | None = None,
+    pretrigger: float = 0.0,
+    double_hits: Sequence[tuple[int, float, float]] = (),
+    hit_scale: Mapping[int, float] | None = None,
+    force_offset: float = 0.0,
+    force_drift: float = 0.0,
+    force_range: float | None = None,
+    response_range: float | None = None,
 ) -> Record:
     """An impact (hammer) test record: force pulses and the free decays they start.
 
@@ -453,16 +461,34 @@ def impact_record(
         Relative spread of the peaks, in [0, 1).
     response, force_noise, response_noise, pod_length, input_names, output_names
         As in :func:`periodic_random_record`.
+    pretrigger : float
+        Quiet time before each pulse starts within its segment [s] (the pulse peak is
+        ``pretrigger + 9 width`` after the segment start).
+    double_hits : sequence of (int, float, float)
+        Faults: ``(impact, delay, ratio)`` adds a second pulse ``delay`` [s] after the peak
+        of impact ``impact``, of ``ratio`` times its peak, with the decay it starts (a hammer
+        rebound).
+    hit_scale : mapping of int to float, optional
+        Faults: impact ``j``'s peak multiplied by ``hit_scale[j]`` (a hit too hard for the
+        range below).
+    force_offset, force_drift : float
+        Faults of the force sensor, not of the structure: ``force_offset + force_drift * t``
+        [N, N/s] added to the force channel only (an amplifier offset, a drifting baseline).
+    force_range, response_range : float, optional
+        ADC ranges [N, SI unit of the response]: samples (noise included) are clipped to
+        ``[-range, range]`` (an overload).
 
     Returns
     -------
     Record
+        ``source.settings`` holds the generator's settings, including ``impact_starts``
+        (the segment start of every impact [samples]) and the faults.
 
     Raises
     ------
     ValueError
-        If ``pulse_width < 2.5 / fs`` (the pulse would alias) or a segment is shorter than
-        the pulse.
+        If ``pulse_width < 2.5 / fs`` (the pulse would alias), a segment is shorter than
+        the pre-trigger and pulse, or a fault names an impact that does not exist.
     """
     generator, seed_info = _generator(rng)
     segment = _period(fs, segment_samples, df)
@@ -475,10 +501,14 @@ def impact_record(
     require_positive(peak_force, "peak_force")
     if not 0.0 <= amplitude_spread < 1.0:
         raise ValueError(f"amplitude_spread must be in [0, 1), got {amplitude_spread!r}")
+    if not (np.isfinite(pretrigger) and pretrigger >= 0):
+        raise ValueError(f"pretrigger must be >= 0 [s], got {pretrigger!r}")
     center = _PULSE_CENTER * width
+    delay = round(pretrigger * fs)  # [samples] before each pulse
     pulse_samples = int(np.ceil(2.0 * center * fs)) + 1
-    if pulse_samples > segment:
-        raise ValueError(f"a segment of {segment} samples is shorter than the pulse")
+    if delay + pulse_samples > segment:
+        raise ValueError(
+            f"a segment of {segment} samples is shorter than the pre-trigger and pulse")
     n = n_impacts * segment
     t = np.arange(pulse_samples) / fs
     pulse = np.exp(-0.5 * ((t - center) / width) ** 2)
@@ -486,16 +516,23 @@ def impact_record(
     span = min(n, int(np.ceil((2.0 * center + decay) * fs)) + 1)
     shapes = _gaussian_response(model, np.arange(span) / fs, width, center, _ORDER[response])
     peaks = peak_force * (1.0 + generator.uniform(-amplitude_spread, amplitude_spread, n_impacts))
+    for j, scale in (hit_scale or {}).items():
+        peaks[_impact_index(j, n_impacts)] *= require_positive(scale, "hit_scale")
+    # every pulse as (impact, first sample, peak [N])
+    pulses = [(j, j * segment + delay, peaks[j]) for j in range(n_impacts)]
+    for j, after, ratio in double_hits:
+        j = _impact_index(j, n_impacts)
+        pulses.append((j, j * segment + delay + round(require_positive(after, "double-hit "
+                       "delay") * fs), peaks[j] * require_positive(ratio, "double-hit ratio")))
     force = np.zeros((model.n_inputs, n))
     motion = np.zeros((model.n_outputs, n))
-    for i in range(model.n_inputs):
-        unit = model.modal_constants[:, :, i].T @ shapes  # (n_out, span), unit peak force
-        for j in range(i, n_impacts, model.n_inputs):
-            start = j * segment
-            stop = min(start + pulse.size, n)
-            force[i, start:stop] += peaks[j] * pulse[: stop - start]
-            end = min(start + span, n)
-            motion[:, start:end] += peaks[j] * unit[:, : end - start]
+    units = [model.modal_constants[:, :, i].T @ shapes for i in range(model.n_inputs)]
+    for j, start, peak in pulses:
+        i = j % model.n_inputs  # (n_out, span) response to a unit peak force at input i
+        stop = min(start + pulse.size, n)
+        force[i, start:stop] += peak * pulse[: stop - start]
+        end = min(start + span, n)
+        motion[:, start:end] += peak * units[i][:, : end - start]
     settings = {
         "generator": "impact_record",
         "fs": float(fs),
@@ -506,11 +543,35 @@ def impact_record(
         "pulse_center": float(center),
         "peak_force": float(peak_force),
         "amplitude_spread": float(amplitude_spread),
+        "pretrigger": delay / fs,
+        "impact_starts": [j * segment for j in range(n_impacts)],
+        "double_hits": [[int(j), float(after), float(ratio)] for j, after, ratio in double_hits],
+        "hit_scale": {str(j): float(v) for j, v in (hit_scale or {}).items()},
+        "force_offset": float(force_offset),
+        "force_drift": float(force_drift),
+        "force_range": None if force_range is None else float(force_range),
+        "response_range": None if response_range is None else float(response_range),
     }
-    return _record(
+    record = _record(
         model, force, motion, fs, response, generator, seed_info, settings, force_noise,
         response_noise, pod_length, input_names, output_names,
     )
+    if not (force_offset or force_drift or force_range or response_range):
+        return record
+    samples = np.array(record.samples)
+    n_in = model.n_inputs
+    samples[:n_in] += force_offset + force_drift * np.arange(n) / fs
+    for rows, limit in ((slice(0, n_in), force_range), (slice(n_in, None), response_range)):
+        if limit is not None:
+            samples[rows] = np.clip(samples[rows], -require_positive(limit, "range"), limit)
+    return Record(samples=samples, fs=record.fs, channels=record.channels,
+                  pod_length=record.pod_length, source=record.source)
+
+
+def _impact_index(j: int, n_impacts: int) -> int:
+    if int(j) != j or not 0 <= int(j) < n_impacts:
+        raise ValueError(f"impact {j!r} does not exist (0 .. {n_impacts - 1})")
+    return int(j)
 
 
 def _gaussian_response(
