@@ -183,6 +183,8 @@ def frf_from_spectra(
     Returns
     -------
     FRF
+        Without coherence when one segment was averaged: it is then 1 at every excited line
+        whatever the noise, so it is undefined, not perfect.
     """
     gff, gfx, gxx = spectra.gff, spectra.gfx, spectra.gxx
     n_in = gff.shape[0]
@@ -213,7 +215,7 @@ def frf_from_spectra(
         quantity=FRFQuantity(quantity),
         outputs=spectra.outputs,
         inputs=spectra.inputs,
-        coherence=coherence,
+        coherence=coherence if spectra.n_averages > 1 else None,  # 1 with one average
         estimator=estimator,
         n_averages=spectra.n_averages,
         window_decay_rate=settings.decay_rate,
@@ -495,5 +497,4 @@ def estimate_impact_frf(
     parents = tuple(r.source for r in records if r.source is not None)
     source = Source(settings={**frf.source.settings, "impact": impact.to_dict()},
                     parents=parents) if frf.source is not None else None
-    return replace(frf, source=source,
-                   coherence=frf.coherence if impact.n_used > 1 else None), impact
+    return replace(frf, source=source), impact

@@ -35,7 +35,7 @@ from modalid.io.csv.layout import (
 from modalid.io.csv.parse import _check_missing, _read_block, _trim_blank_tail
 from modalid.io.csv.records import _check_writable_name
 from modalid.records import Channel, Source
-from modalid.units import Quantity, parse_unit
+from modalid.units import Quantity, parse_frf_unit
 
 _PAIR = re.compile(r"^(.+)/(.+?) (re|im|mag|phase)$")
 _PHASE_UNITS = {"deg": np.pi / 180.0, "rad": 1.0}
@@ -45,18 +45,10 @@ _ESTIMATORS = ("H1", "H2", "Hv", "model", "file")
 def _frf_unit(text: str | None, column: str, path: Path) -> tuple[Quantity, Quantity, float]:
     if not text:
         raise UnitError("", f"{path}: column '{column}' has no unit [output unit/input unit]")
-    head, sep, tail = text.rpartition("/")
     try:
-        if not sep:
-            raise UnitError(text, f"'{text}' is not <output unit>/<input unit>")
-        out_q, out_f = parse_unit(head.strip().strip("()"))
-        in_q, in_f = parse_unit(tail.strip().strip("()"))
+        return parse_frf_unit(text)
     except UnitError as err:
         raise UnitError(err.unit, f"{path}: column '{column}': {err}") from err
-    if not out_q.is_motion or not in_q.is_load:
-        raise UnitError(text, f"{path}: column '{column}': an FRF is motion over force or "
-                        f"moment, not {out_q.value} / {in_q.value}")
-    return out_q, in_q, out_f / in_f
 
 
 def _frf_channels(

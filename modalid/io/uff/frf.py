@@ -35,7 +35,7 @@ from modalid.io.uff.fields import (
 )
 from modalid.io.uff.load import _load, _UnitFactors
 from modalid.records import Channel, Source
-from modalid.units import Quantity, parse_unit
+from modalid.units import Quantity, parse_frf_unit, parse_unit
 
 
 def _frf_unit(
@@ -51,11 +51,12 @@ def _frf_unit(
     if numerator is not None and denominator is None:
         try:
             parse_unit(numerator)
-        except UnitError as err:
-            head, sep, tail = numerator.rpartition("/")
-            if not sep:
+        except UnitError:  # the whole FRF unit in one label: "(1/N)*(m/s²)", "g/N", ...
+            try:
+                out_q, in_q, factor = parse_frf_unit(numerator)
+            except UnitError as err:
                 raise UnitError(numerator, f"{where}: {err}") from err
-            numerator, denominator = head.strip("() "), tail.strip("() ")
+            return out_q, in_q, factor
     out_q, out_f = _unit_of(numerator, num_spec, rsp_rot, units, where)
     in_q, in_f = _unit_of(denominator, den_spec, ref_rot, units, where)
     if not out_q.is_motion or not in_q.is_load:
@@ -65,6 +66,60 @@ def _frf_unit(
             f"{out_q.value} / {in_q.value}",
         )
     return out_q, in_q, out_f / in_f
+
+
+UFF_DIGITS = 6  # significant digits of a UFF 58 abscissa increment (format E13.5)
+
+
+def snap_increment(step: float, digits: int = UFF_DIGITS) -> float:
+    """The line spacing a UFF-stored increment stands for [Hz].
+
+    A UFF 58 header keeps ``digits`` significant digits of the increment, so the true value
+    lies within half a unit of the last digit: pyuff writes 1/51.2 Hz = 0.01953125 Hz as
+    0.0195312, and 51200 lines then end at 999.997 Hz instead of 1000 Hz. The rule:
+
+    * a value written with fewer digits (``2``, ``1.5``, ``0.25``) is exact: kept;
+    * else, within the rounding interval, the spacing whose frame length ``T = 1/df`` has
+      the fewest significant digits, at most 4 (``T = 51.2 s`` here; ``1.024 s``);
+    * else the binary fraction ``k / 2**m`` of smallest ``m`` in the interval, if the
+      interval is less than 1 % of ``2**-m`` wide (so a chance hit is unlikely):
+      1.01562 -> 65/64, 3.05176e-05 -> 2**-15;
+    * else the stored value.
+
+    The change is at most half a unit of the last stored digit (5e-6 relative).
+
+    Parameters
+    ----------
+    step : float
+        The stored increment [Hz], > 0.
+    digits : int
+        Significant digits it was stored with.
+
+    Returns
+    -------
+    float
+        The snapped spacing [Hz], or ``step``.
+
+    Examples
+    --------
+    >>> snap_increment(0.0195312) == 1 / 51.2
+    True
+    >>> snap_increment(1.5)
+    1.5
+    """
+    if len(f"{step:.{digits - 1}e}".split("e")[0].replace(".", "").rstrip("0")) < digits:
+        return float(step)
+    half = 0.5 * 10.0 ** (np.floor(np.log10(step)) - digits + 1)
+    low, high = step - half, step + half
+    for significant in range(1, 5):
+        length = float(f"{1.0 / step:.{significant - 1}e}")
+        if low * (1 - 1e-12) <= 1.0 / length <= high * (1 + 1e-12):
+            return 1.0 / length
+    for m in range(-30, 61):
+        k = np.ceil(low * 2.0**m)
+        if k <= high * 2.0**m:
+            return float(k / 2.0**m) if (high - low) * 2.0**m < 0.01 else float(step)
+    return float(step)
 
 
 def _frequency_axis(content: Mapping[str, Any], where: str, path: Path) -> NDArray[np.float64]:
@@ -86,6 +141,8 @@ def _frequency_axis(content: Mapping[str, Any], where: str, path: Path) -> NDArr
             raise InputFileError(path, f"df token {exact_step:g} Hz contradicts {step:g} Hz",
                                  where)
         step = exact_step
+    else:
+        step = snap_increment(step)
     if "f0" in tokens:
         try:
             exact_start = parse_frequency(tokens["f0"])
