@@ -57,33 +57,101 @@ def _json_number(value: Any) -> Any:
     return value if not isinstance(value, float) or np.isfinite(value) else None
 
 
-def _info_record(path: Path, *, strict: bool = False) -> dict[str, Any]:
-    from modalid.io.read import holds_frf, read_frf, read_record
-    from modalid.quality import assess_quality
+def _duplicate_dofs(channels: Sequence[Any], role: str) -> list[str]:
+    """``"1+Z: acc1, acc1b"`` for every (node, direction) measured by several channels."""
+    seen: dict[tuple[int, str], list[str]] = {}
+    for channel in channels:
+        if channel.node is not None and channel.direction is not None:
+            seen.setdefault((channel.node, channel.direction), []).append(channel.name)
+    return [f"{role} {node}{direction}: {', '.join(names)}"
+            for (node, direction), names in seen.items() if len(names) > 1]
 
+
+def _info_record(path: Path, *, strict: bool = False, **frf_options: Any) -> dict[str, Any]:
+    from modalid.io.hits import holds_hits
+    from modalid.io.read import holds_frf, read_frf, read_record, read_records
+
+    if path.suffix.lower() == ".mat":
+        return _info_mat(path, strict=strict, **frf_options)
+    if holds_hits(path):
+        hits = read_records(path)
+        info = _record_info(path, hits[0])
+        info.update(kind="hits", n_hits=len(hits))
+        return info
     try:
         record = read_record(path, strict=strict)
     except ModalidError as record_error:
         try:
-            frf = read_frf(path, strict=strict)
+            frf = read_frf(path, strict=strict, **frf_options)
         except ModalidError as frf_error:
             raise (frf_error if holds_frf(path) else record_error) from None
-        return {
-            "file": str(path),
-            "kind": "frf",
-            "quantity": frf.quantity.value,
-            "estimator": frf.estimator,
-            "n_lines": int(frf.freq.size),
-            "f_min": float(frf.freq[0]),
-            "f_max": float(frf.freq[-1]),
-            "df": frf.df,
-            "outputs": list(frf.output_names),
-            "inputs": list(frf.input_names),
-            "coherent_band": _coherent_band(frf),
-            "sha256": frf.source.sha256 if frf.source else None,
-            "skipped": _skipped(frf.source),
-            "units": {"f_min": "Hz", "f_max": "Hz", "df": "Hz", "coherent_band": "Hz"},
-        }
+        return _frf_info(path, frf)
+    return _record_info(path, record)
+
+
+def _info_mat(path: Path, *, strict: bool, **frf_options: Any) -> dict[str, Any]:
+    """What a .mat file holds, and the record / FRF / hits it gives where it gives one."""
+    from modalid.io.hits import holds_hits
+    from modalid.io.matlab import mat_contents
+    from modalid.io.read import read_frf, read_record, read_records
+
+    variables = mat_contents(path)
+    info: dict[str, Any] = {"file": str(path), "kind": "mat", "variables": variables,
+                            "sha256": None, "skipped": []}
+    attempts: list[str] = []
+    for kind, read in (("hits", lambda: read_records(path) if holds_hits(path) else None),
+                       ("record", lambda: read_record(path, strict=strict)),
+                       ("frf", lambda: read_frf(path, strict=strict, **frf_options))):
+        try:
+            found = read()
+        except ModalidError as err:
+            attempts.append(f"not a {kind}: {str(err).split(': ', 1)[-1]}")
+            continue
+        if found is None:
+            continue
+        made = (_frf_info(path, found) if kind == "frf" else
+                _record_info(path, found[0] if kind == "hits" else found))
+        if kind == "hits":
+            made.update(kind="hits", n_hits=len(found))
+        made["variables"] = variables
+        return made
+    info["note"] = "; ".join(attempts)
+    return info
+
+
+def _frf_info(path: Path, frf: Any) -> dict[str, Any]:
+    duplicates = (_duplicate_dofs(frf.outputs, "output") + _duplicate_dofs(frf.inputs, "input"))
+    return {
+        "file": str(path),
+        "kind": "frf",
+        "quantity": frf.quantity.value,
+        "estimator": frf.estimator,
+        "n_lines": int(frf.freq.size),
+        "f_min": float(frf.freq[0]),
+        "f_max": float(frf.freq[-1]),
+        "df": frf.df,
+        "outputs": list(frf.output_names),
+        "inputs": list(frf.input_names),
+        "dofs": {"outputs": [_dof(ch) for ch in frf.outputs],
+                 "inputs": [_dof(ch) for ch in frf.inputs]},
+        "n_averages": frf.n_averages,
+        "coherent_band": (_coherent_band(frf) if frf.n_averages is None
+                          or frf.n_averages > 1 else None),
+        "duplicate_dofs": duplicates,
+        "flags": ["duplicate_dof"] if duplicates else [],
+        "sha256": frf.source.sha256 if frf.source else None,
+        "skipped": _skipped(frf.source),
+        "units": {"f_min": "Hz", "f_max": "Hz", "df": "Hz", "coherent_band": "Hz"},
+    }
+
+
+def _dof(channel: Any) -> str | None:
+    return None if channel.node is None else f"{channel.node}{channel.direction or ''}"
+
+
+def _record_info(path: Path, record: Any) -> dict[str, Any]:
+    from modalid.quality import assess_quality
+
     quality = assess_quality(record)
     channels = []
     for channel, stats in zip(record.channels, quality.channels, strict=True):
@@ -104,7 +172,10 @@ def _info_record(path: Path, *, strict: bool = False) -> dict[str, Any]:
         "pod_length": record.pod_length,
         "sha256": record.source.sha256 if record.source else None,
         "channels": channels,
-        "flags": sorted({flag for stats in quality.channels for flag in stats.flags}),
+        "duplicate_dofs": _duplicate_dofs(record.channels, "channel"),
+        "flags": sorted({flag for stats in quality.channels for flag in stats.flags}
+                        | ({"duplicate_dof"} if _duplicate_dofs(record.channels, "channel")
+                           else set())),
         "skipped": _skipped(record.source),
         "units": {"fs": "Hz", "duration": "s", "pod_length": "m"},
     }
@@ -118,14 +189,32 @@ def _print_skipped(info: dict[str, Any]) -> None:
 def _print_info(info: dict[str, Any]) -> None:
     digest = (info.get("sha256") or "")[:12]
     print(f"{info['file']}  [{info['kind']}, sha256 {digest}...]")
+    for variable in info.get("variables", []):
+        shape = "x".join(map(str, variable["shape"]))
+        print(f"  variable {variable['name']}: {shape} {variable['kind']}")
+    if info["kind"] == "mat":
+        print(f"  {info['note']}")
+        print("  choose what to read with a sidecar (see docs/bring_your_own_data.md) or "
+              "--variables")
+        return
+    for entry in info.get("duplicate_dofs", []):
+        print(f"  DUPLICATE DOF {entry}")
+    if info["kind"] == "hits":
+        print(f"  {info['n_hits']} hits, each a record as below")
     if info["kind"] == "frf":
         print(
             f"  {info['quantity']} FRF ({info['estimator']}), {info['n_lines']} lines "
             f"{_fmt(info['f_min'])}-{_fmt(info['f_max'])} Hz, df {_fmt(info['df'])} Hz"
         )
-        print(f"  outputs: {', '.join(info['outputs'])}; inputs: {', '.join(info['inputs'])}")
+        def named(names: list[str], dofs: list[str | None]) -> str:
+            return ", ".join(f"{n} ({d})" if d else n for n, d in zip(names, dofs, strict=True))
+
+        print(f"  outputs: {named(info['outputs'], info['dofs']['outputs'])}; inputs: "
+              f"{named(info['inputs'], info['dofs']['inputs'])}")
         band = info["coherent_band"]
-        if band is not None:
+        if info["n_averages"] is not None and info["n_averages"] < 2:
+            print("  coherence undefined (one average)")
+        elif band is not None:
             print(f"  coherence >= 0.9 over {_fmt(band[0])}-{_fmt(band[1])} Hz")
         _print_skipped(info)
         return
@@ -149,7 +238,9 @@ def _print_info(info: dict[str, Any]) -> None:
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
-    infos = [_info_record(Path(path), strict=args.strict) for path in args.files]
+    options = {"unit": args.unit, "f0": args.f0, "df": args.df,
+               "variables": args.variables}
+    infos = [_info_record(Path(path), strict=args.strict, **options) for path in args.files]
     if args.json:
         print(json.dumps(infos if len(infos) > 1 else infos[0], indent=2, allow_nan=False,
                          default=str))
@@ -176,12 +267,25 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     info = sub.add_parser("info", help="channels, units, fs, duration and data-quality flags")
-    info.add_argument("files", nargs="+", metavar="FILE", help="UFF, CSV or .npy records / FRFs")
+    info.add_argument("files", nargs="+", metavar="FILE",
+                      help="records / FRFs: UFF, CSV, .npy, .mat, ASCII exports, complex text")
     info.add_argument("--json", action="store_true", help="machine-readable output")
     info.add_argument("--strict", action="store_true",
                       help="refuse a file with skipped sets (a UFF set of another dataset or "
                       "function type; exit 2) and exit 1 when any channel is flagged "
                       "(clipping, DC offset, ...)")
+    info.add_argument("--unit", metavar="LABEL",
+                      help="FRF unit of files without one (exports, complex text, MATLAB), "
+                           "e.g. g/N or (m/s^2)/N; overrides the file's")
+    info.add_argument("--f0", type=real(low=0.0, unit="Hz"), metavar="HZ",
+                      help="first frequency of a complex text file [Hz] (default: its "
+                           "sidecar's, else 0)")
+    info.add_argument("--df", type=real(low=0.0, low_open=True, unit="Hz"), metavar="HZ",
+                      help="line spacing of a complex text file [Hz] (default: its "
+                           "sidecar's)")
+    info.add_argument("--variables", nargs="+", metavar="NAME",
+                      help="MATLAB FRF: the complex variable and its frequency vector "
+                           "(default: the sidecar's, or the only pair)")
     info.set_defaults(func=_cmd_info)
 
     for register in _REGISTRY:
@@ -253,11 +357,17 @@ def _progress_bar(label: str) -> Callable[[int, int], None]:
 def _cmd_frf(args: argparse.Namespace) -> int:
     from modalid._cli_impact import check_channels, estimate_impact, wants_impact
     from modalid.estimate import estimate_frf, frf_from_spectra
-    from modalid.io.read import read_record
+    from modalid.io.read import read_records
     from modalid.spectral import average_spectra, cross_spectra
 
-    paths = [Path(p) for p in args.records]
-    records = [read_record(p) for p in paths]
+    paths, records = [], []
+    for name in args.records:
+        extra = {"variables": args.variables} if args.variables else {}
+        if extra and Path(name).suffix.lower() != ".mat":
+            raise CommandLineError(f"--variables applies to .mat files, not {name}")
+        for record in read_records(Path(name), **extra):
+            paths.append(Path(name))
+            records.append(record)
     first = records[0]
     for path, record in zip(paths, records, strict=True):
         if args.df is not None and round(record.fs / args.df) < 2:
@@ -378,6 +488,9 @@ def _register_frf(sub: Any) -> None:
     frf.add_argument("--averages", type=integer(low=1), default=None, metavar="N",
                      help="average at most N segments [1] (default: every segment of the "
                           "record)")
+    frf.add_argument("--variables", nargs="+", metavar="NAME:UNIT",
+                     help="MATLAB .mat records: the vectors to read as channels, each with "
+                          "its unit (force:N acc:g; default: the file's sidecar)")
     add_impact_options(frf)
     frf.set_defaults(func=_cmd_frf)
 

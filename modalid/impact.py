@@ -294,7 +294,11 @@ def _deviation(force: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _path(record: Record) -> str | None:
-    return None if record.source is None else record.source.path
+    """The record's file, with the row for a hit of a hits array (``hits.npy [3]``)."""
+    if record.source is None or record.source.path is None:
+        return None
+    rows = record.source.datasets
+    return f"{record.source.path} [{rows[0] + 1}]" if len(rows) == 1 else record.source.path
 
 
 def find_hits(record: Record, force: str, settings: ImpactSettings) -> list[int]:

@@ -4,9 +4,20 @@
 suffix                                 reader
 =====================================  =================================================
 ``.uff``, ``.unv``, ``.58``, ``.bunv``  :func:`modalid.io.uff.read_uff_record` / ``_frf``
-``.csv``                               :func:`modalid.io.csv.read_csv_record` / ``_frf``
-``.npy``                               :func:`modalid.io.npy.read_npy_record` (records)
+``.csv``                               :func:`modalid.io.csv.read_csv_record` / ``_frf``;
+                                       an FRF export renamed ``.csv`` (its first line
+                                       neither ``#`` nor ``name [unit]`` columns):
+                                       :func:`modalid.io.ascii_frf.read_ascii_frf`
+``.npy``                               :func:`modalid.io.npy.read_npy_record` (records);
+                                       a 3-D array: hits (:func:`read_records`)
+``.mat``                               :mod:`modalid.io.matlab` (records, hits, FRFs)
+``.txt``, ``.asc``, ``.dat``           FRFs: one complex value per line
+                                       (:mod:`modalid.io.complex_text`) or a delimited
+                                       export (:mod:`modalid.io.ascii_frf`), by content
 =====================================  =================================================
+
+:func:`read_records` returns the records of a file as a list: one per hit for a hits array
+(:mod:`modalid.io.hits`), else the one record.
 """
 
 from __future__ import annotations
@@ -19,7 +30,11 @@ from typing import Any
 from modalid.errors import InputFileError, ModalidError
 from modalid.frf import FRF
 from modalid.io._common import require_file
+from modalid.io.ascii_frf import read_ascii_frf
+from modalid.io.complex_text import looks_like_complex_text, read_complex_text
 from modalid.io.csv import read_csv_frf, read_csv_record
+from modalid.io.hits import holds_hits, read_hits
+from modalid.io.matlab import read_mat_frf, read_mat_record
 from modalid.io.npy import read_npy_record
 from modalid.io.uff import read_uff_frf, read_uff_record
 from modalid.io.uff.codes import _COHERENCE, _FRF
@@ -27,17 +42,54 @@ from modalid.io.uff.fields import _function, _is_time
 from modalid.io.uff.load import _load
 from modalid.records import Record
 
-__all__ = ["FRF_SUFFIXES", "RECORD_SUFFIXES", "holds_frf", "read_frf", "read_record"]
+__all__ = ["FRF_SUFFIXES", "RECORD_SUFFIXES", "holds_frf", "read_frf", "read_record",
+           "read_records"]
 
 _UFF = (".uff", ".unv", ".58", ".bunv")
+_TEXT = (".txt", ".asc", ".dat")
+
+
+def _ours(path: Path) -> bool:
+    """Whether a .csv file is in our layout: its first line a ``#`` header or a column row
+    ``name [unit],...`` (an analyser's export starts with its own header lines)."""
+    with open(path, "rb") as handle:
+        for raw in handle:
+            text = raw.decode("utf-8", errors="replace").strip()
+            if text:
+                return text.startswith("#") or "[" in text.split(",", 1)[0]
+    return True
+
+
+def _csv_frf(path: Path, *, strict: bool = False, unit: str | None = None) -> FRF:
+    if _ours(path):
+        if unit is not None:
+            raise InputFileError(path, "--unit applies to files without units (exports, "
+                                 "complex text, MATLAB); this CSV names its units")
+        return read_csv_frf(path, strict=strict)
+    return read_ascii_frf(path, unit=unit, strict=strict)
+
+
+def _text_frf(path: Path, *, strict: bool = False, unit: str | None = None,
+              f0: float | None = None, df: float | None = None) -> FRF:
+    if looks_like_complex_text(path):
+        return read_complex_text(path, f0=f0, df=df, unit=unit, strict=strict)
+    if f0 is not None or df is not None:
+        raise InputFileError(path, "--f0 / --df apply to complex text files; this export "
+                             "has its own frequency column")
+    return read_ascii_frf(path, unit=unit, strict=strict)
+
+
 RECORD_SUFFIXES: dict[str, Callable[..., Record]] = {
     **dict.fromkeys(_UFF, read_uff_record),
     ".csv": read_csv_record,
     ".npy": read_npy_record,
+    ".mat": read_mat_record,
 }
 FRF_SUFFIXES: dict[str, Callable[..., FRF]] = {
     **dict.fromkeys(_UFF, read_uff_frf),
-    ".csv": read_csv_frf,
+    ".csv": _csv_frf,
+    ".mat": read_mat_frf,
+    **dict.fromkeys(_TEXT, _text_frf),
 }
 
 
@@ -106,16 +158,35 @@ def read_record(path: str | Path, *, strict: bool = False, **kwargs: Any) -> Rec
     return _guarded(reader, path, "a record", strict=strict, **kwargs)  # type: ignore[no-any-return]
 
 
-def read_frf(path: str | Path, *, strict: bool = False) -> FRF:
-    """Read FRFs, choosing the reader by suffix (``.uff`` family or ``.csv``).
+def read_records(path: str | Path, **kwargs: Any) -> list[Record]:
+    """The records of a file: one per hit for a hits array, else ``[read_record(path)]``."""
+    path = Path(path)
+    require_file(path)
+    if holds_hits(path):
+        if kwargs.get("strict") is False:
+            kwargs.pop("strict")
+        return _guarded(read_hits, path, "hits", **kwargs)  # type: ignore[no-any-return]
+    return [read_record(path, **kwargs)]
+
+
+def read_frf(path: str | Path, *, strict: bool = False, **kwargs: Any) -> FRF:
+    """Read FRFs, choosing the reader by suffix (see the module docstring).
 
     ``strict=True`` refuses a file with sets that are not read (UFF: other datasets or
     function types, coherence that does not fit), instead of listing them in
-    ``FRF.source.skipped``.
+    ``FRF.source.skipped``. ``kwargs`` go to the reader: ``unit=`` (exports, complex text,
+    MATLAB), ``f0=`` / ``df=`` [Hz] (complex text), ``variables=`` (MATLAB); a reader that
+    does not take one raises :class:`~modalid.errors.InputFileError` saying so.
     """
     path = Path(path)
     reader = _reader(path, FRF_SUFFIXES, "an FRF")
-    return _guarded(reader, path, "an FRF", strict=strict)  # type: ignore[no-any-return]
+    accepted = inspect.signature(reader).parameters
+    for key, value in kwargs.items():
+        if value is not None and key not in accepted:
+            raise InputFileError(path, f"{key}= does not apply to this file: its reader "
+                                 "takes the value from the file")
+    given = {k: v for k, v in kwargs.items() if v is not None}
+    return _guarded(reader, path, "an FRF", strict=strict, **given)  # type: ignore[no-any-return]
 
 
 def holds_frf(path: str | Path) -> bool:
@@ -129,7 +200,18 @@ def holds_frf(path: str | Path) -> bool:
     suffix = path.suffix.lower()
     if not path.is_file():
         return False
+    if suffix in _TEXT:
+        return True
+    if suffix == ".mat":
+        from modalid.io.matlab import mat_contents
+
+        try:
+            return any(v["kind"] == "complex" for v in mat_contents(path))
+        except InputFileError:
+            return False
     if suffix == ".csv":
+        if not _ours(path):
+            return True
         with open(path, "rb") as handle:
             for raw in handle:
                 text = raw.decode("utf-8", errors="replace").strip()
