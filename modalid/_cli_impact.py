@@ -83,6 +83,10 @@ def add_impact_options(frf: Any) -> None:
                        help="average rejected hits too (they stay listed with their reasons)")
     group.add_argument("--keep-baseline", action="store_true",
                        help="do not remove the pre-trigger baseline from force and responses")
+    frf.add_argument("--reciprocity", action="store_true",
+                     help="write the FRF matrix transposed (H_ij = H_ji): a roving-hammer "
+                          "test's 1 output x N hammer points becomes N outputs x 1 input, so "
+                          "that a fit gives mode shapes over the hammer points")
 
 
 def check_channels(paths: Sequence[Path], records: Sequence[Any], names: Sequence[str],
@@ -171,8 +175,46 @@ def estimate_impact(args: argparse.Namespace, paths: Sequence[Path], records: Se
         response_range=args.response_range, band=band, pulse_drop_db=args.pulse_drop,
         decay_level=args.decay_level, decay_rate=decay,
         remove_baseline=not args.keep_baseline, keep_rejected=args.keep_rejected)
-    frf, impact = estimate_impact_frf(list(records), force=force, outputs=list(outputs),
-                                      estimator=args.estimator, settings=settings)
+    points = _hammer_points(records, force)
+    lines: list[str] = []
+    if len(points) > 1:
+        from modalid.estimate import estimate_roving_frf
+
+        frf, impacts = estimate_roving_frf(list(records), force=force, outputs=list(outputs),
+                                           estimator=args.estimator, settings=settings)
+        lines.append(f"  roving hammer: {len(points)} hammer points "
+                     f"({', '.join(frf.input_names)}), one FRF column each")
+    else:
+        frf, impact = estimate_impact_frf(list(records), force=force, outputs=list(outputs),
+                                          estimator=args.estimator, settings=settings)
+        impacts = [impact]
+    for impact in impacts:
+        lines += _hit_lines(impact, settings, decay)
+    hits = [hit for impact in impacts for hit in impact.hits]
+    rejected = [hit for hit in hits if not hit.accepted]
+    if rejected:
+        kept = " and averaged anyway (--keep-rejected)" if settings.keep_rejected else ""
+        warnings.warn(f"{len(rejected)} of {len(hits)} hits rejected{kept}: "
+                      f"{rejected[0].label}: {rejected[0].reasons[0]}", ImpactWarning,
+                      stacklevel=2)
+    return frf, lines
+
+
+def _hammer_points(records: Sequence[Any], force: str | None) -> list[tuple[Any, Any]]:
+    """The distinct (node, direction) of the hammer channel over the records."""
+    points: list[tuple[Any, Any]] = []
+    for record in records:
+        names = [force] if force is not None else [
+            ch.name for ch in record.channels if ch.quantity.is_load][:1]
+        for name in names:
+            channel = record.channel(name)
+            point = (channel.node, channel.direction)
+            if channel.node is not None and point not in points:
+                points.append(point)
+    return points
+
+
+def _hit_lines(impact: Any, settings: Any, decay: float | None) -> list[str]:
     lines = [f"  {note}" for note in impact.notes]
     if impact.decay_rate == 0:
         lines.append("  no exponential window (every response decayed in its frame)"
@@ -183,10 +225,4 @@ def estimate_impact(args: argparse.Namespace, paths: Sequence[Path], records: Se
         why = f": {'; '.join(hit.reasons)}" if hit.reasons else ""
         lines.append(f"  {hit.label}: {state}, peak {hit.peak:.4g} N, force within "
                      f"{settings.pulse_drop_db:g} dB up to {hit.force_band:.4g} Hz{why}")
-    rejected = [hit for hit in impact.hits if not hit.accepted]
-    if rejected:
-        kept = " and averaged anyway (--keep-rejected)" if settings.keep_rejected else ""
-        warnings.warn(f"{len(rejected)} of {len(impact.hits)} hits rejected{kept}: "
-                      f"{rejected[0].label}: {rejected[0].reasons[0]}", ImpactWarning,
-                      stacklevel=2)
-    return frf, lines
+    return lines

@@ -392,6 +392,10 @@ def _cmd_frf(args: argparse.Namespace) -> int:
     else:
         frf = _welch_frf(args, paths, records, inputs, outputs, estimate_frf,
                          frf_from_spectra, average_spectra, cross_spectra)
+    if args.reciprocity:
+        frf = frf.reciprocal()
+        print(f"  reciprocity: {frf.n_outputs} output(s) ({', '.join(frf.output_names)}) x "
+              f"{frf.n_inputs} input(s) ({', '.join(frf.input_names)})")
     written = write_frf(frf, Path(args.output), inputs=paths)
     print(f"{written}: {frf.estimator} {frf.quantity.value} FRF, {frf.n_outputs} output(s) x "
           f"{frf.n_inputs} input(s), {frf.freq.size} lines, df {frf.df:.4g} Hz, "

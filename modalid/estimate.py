@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from modalid.errors import ChannelError
-from modalid.frf import FRF, FRFQuantity
+from modalid.frf import FRF, FRFQuantity, combine_inputs
 from modalid.impact import ImpactSettings, ImpactSpectra, impact_spectra
 from modalid.records import Channel, Record, RecordLike, Source
 from modalid.spectral import (
@@ -27,7 +27,7 @@ from modalid.spectral import (
     cross_spectra,
 )
 
-__all__ = ["estimate_frf", "estimate_impact_frf", "frf_from_spectra"]
+__all__ = ["estimate_frf", "estimate_impact_frf", "estimate_roving_frf", "frf_from_spectra"]
 
 FRFEstimator = Literal["H1", "H2", "Hv"]
 
@@ -498,3 +498,53 @@ def estimate_impact_frf(
     source = Source(settings={**frf.source.settings, "impact": impact.to_dict()},
                     parents=parents) if frf.source is not None else None
     return replace(frf, source=source), impact
+
+
+def estimate_roving_frf(
+    records: Sequence[Record],
+    *,
+    force: str | None = None,
+    outputs: Sequence[str] | str | None = None,
+    estimator: FRFEstimator = "H1",
+    settings: ImpactSettings | None = None,
+) -> tuple[FRF, list[ImpactSpectra]]:
+    """FRF matrix of a roving-hammer test: one column per hammer DOF.
+
+    The records are grouped by the (node, direction) of their force channel, in the order
+    the DOFs first appear; each group's hits give one column (:func:`estimate_impact_frf`),
+    and the columns are joined (:func:`modalid.frf.combine_inputs`) into outputs x hammer
+    points, each input named by its DOF (``"3+Z"``). ``FRF.reciprocal()`` then turns it
+    into hammer points x one input, whose fit gives mode shapes over the hammer points.
+
+    Returns
+    -------
+    frf : FRF
+        Without coherence (each column has its own; they are in the parts' provenance).
+    impacts : list of ImpactSpectra
+        One per hammer DOF, in column order.
+
+    Raises
+    ------
+    ChannelError
+        If a record's force channel has no node (the hammer point is unknown).
+    """
+    groups: dict[tuple[int, str | None], list[Record]] = {}
+    for record in records:
+        name = force
+        if name is None:
+            loads = _default_inputs(record, _path_of(record))
+            name = loads[0]
+        channel = record.channel(name)
+        if channel.node is None:
+            raise ChannelError(name, "has no node: a roving-hammer test needs the hammer "
+                               "point of every record (node and direction)", _path_of(record))
+        groups.setdefault((channel.node, channel.direction), []).append(record)
+    columns, impacts = [], []
+    for group in groups.values():
+        frf, impact = estimate_impact_frf(group, force=force, outputs=outputs,
+                                          estimator=estimator, settings=settings)
+        load = frf.inputs[0]
+        label = f"{load.node}{load.direction or ''}"
+        columns.append(replace(frf, inputs=(replace(load, name=label),)))
+        impacts.append(impact)
+    return combine_inputs(columns), impacts

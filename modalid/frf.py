@@ -20,7 +20,7 @@ from modalid.errors import ChannelError
 from modalid.records import Channel, Source
 from modalid.units import Quantity
 
-__all__ = ["FRF", "Estimator", "FRFQuantity"]
+__all__ = ["FRF", "Estimator", "FRFQuantity", "combine_inputs"]
 
 Estimator = Literal["H1", "H2", "Hv", "model", "file"]
 
@@ -239,6 +239,67 @@ class FRF:
             coherence=coherence,
         )
 
+    # -- degrees of freedom -----------------------------------------------------------------
+    @property
+    def output_dofs(self) -> tuple[tuple[int | None, str | None], ...]:
+        """(node, direction) of each output (response DOF); None where not known."""
+        return tuple((ch.node, ch.direction) for ch in self.outputs)
+
+    @property
+    def input_dofs(self) -> tuple[tuple[int | None, str | None], ...]:
+        """(node, direction) of each input (reference DOF); None where not known."""
+        return tuple((ch.node, ch.direction) for ch in self.inputs)
+
+    def reciprocal(self) -> FRF:
+        """The FRF matrix transposed by Maxwell-Betti reciprocity, ``H_ij = H_ji``.
+
+        A roving-hammer test (one accelerometer, N hammer points) is one output by N
+        inputs; for a linear, reciprocal structure it equals the test with N accelerometers
+        at the hammer points and the hammer at the accelerometer, N outputs by one input,
+        whose fit gives mode shapes over the hammer points. Outputs and inputs swap their
+        DOFs (node, direction); each new output measures the motion of the FRF's form and
+        is named by its DOF (``"3+Z"``) where known, each new input is a force (a moment
+        for an angular motion).
+
+        Returns
+        -------
+        FRF
+            ``values[i, o, k]`` of this FRF at ``[o, i, k]``; coherence kept for one output
+            and one input only (it belongs to an output of a given set of inputs, which the
+            transpose does not keep), n_averages, window decay rate and source kept, with
+            ``reciprocity: true`` in the source settings.
+
+        Raises
+        ------
+        ChannelError
+            If an output is not a linear / angular motion matching its input's kind (a
+            force input needs a linear motion output, a moment input an angular one).
+        """
+        motion = {0: (Quantity.DISPLACEMENT, Quantity.ANGLE),
+                  1: (Quantity.VELOCITY, Quantity.ANGULAR_VELOCITY),
+                  2: (Quantity.ACCELERATION, Quantity.ANGULAR_ACCELERATION)}[self.quantity.order]
+        outputs = []
+        for load in self.inputs:
+            angular = load.quantity is Quantity.MOMENT
+            outputs.append(Channel(_dof_label(load), motion[int(angular)], node=load.node,
+                                   direction=load.direction))
+        inputs = []
+        for out in self.outputs:
+            angular = out.quantity in _ANGULAR
+            inputs.append(Channel(_dof_label(out), Quantity.MOMENT if angular else
+                                  Quantity.FORCE, node=out.node, direction=out.direction))
+        for new, old in zip(inputs, self.outputs, strict=True):
+            if (new.quantity is Quantity.MOMENT) != (old.quantity in _ANGULAR) or \
+                    not old.quantity.is_motion:
+                raise ChannelError(old.name, "reciprocity needs motion outputs")
+        _unique(outputs, "output")
+        _unique(inputs, "input")
+        source = None if self.source is None else Source(
+            settings={**self.source.settings, "reciprocity": True}, parents=(self.source,))
+        coherence = self.coherence if self.n_outputs == self.n_inputs == 1 else None
+        return replace(self, values=np.swapaxes(self.values, 0, 1), outputs=tuple(outputs),
+                       inputs=tuple(inputs), coherence=coherence, source=source)
+
     def dynamic_stiffness(self) -> NDArray[np.complex128]:
         """Dynamic stiffness ``F / X`` (inverse receptance) per output / input pair [N/m].
 
@@ -251,3 +312,60 @@ class FRF:
         receptance = self.to(FRFQuantity.RECEPTANCE)
         with np.errstate(divide="ignore"):
             return 1.0 / receptance.values
+
+
+def _dof_label(channel: Channel) -> str:
+    """``"3+Z"`` for a channel at node 3, direction +Z; its name when the DOF is unknown."""
+    if channel.node is None:
+        return channel.name
+    return f"{channel.node}{channel.direction or ''}"
+
+
+def _unique(channels: list[Channel], role: str) -> None:
+    names = [ch.name for ch in channels]
+    for name in names:
+        if names.count(name) > 1:
+            raise ChannelError(name, f"two {role}s at the DOF '{name}': reciprocity needs "
+                               "distinct DOFs")
+
+
+def combine_inputs(frfs: list[FRF]) -> FRF:
+    """One FRF matrix from FRFs of the same outputs to different inputs (a roving hammer).
+
+    Parameters
+    ----------
+    frfs : list of FRF
+        Same frequency axis, quantity and outputs (by name and DOF); each with its own
+        inputs, at distinct DOFs.
+
+    Returns
+    -------
+    FRF
+        Outputs x (all inputs, in order); coherence kept only when every part has one
+        input (each column's ordinary coherence then lies in ``source.settings``), else
+        None; ``n_averages`` the smallest of the parts; the parts as source parents.
+
+    Raises
+    ------
+    ValueError
+        If the parts differ in axis, form, outputs or window decay rate.
+    ChannelError
+        If two inputs share a name.
+    """
+    if not frfs:
+        raise ValueError("no FRFs to combine")
+    first = frfs[0]
+    for other in frfs[1:]:
+        if (other.freq.shape != first.freq.shape or not np.array_equal(other.freq, first.freq)
+                or other.quantity is not first.quantity or other.outputs != first.outputs
+                or other.window_decay_rate != first.window_decay_rate):
+            raise ValueError("FRFs to combine must share the frequency axis, form, outputs and "
+                             "window decay rate")
+    inputs = [ch for frf in frfs for ch in frf.inputs]
+    _unique(inputs, "input")
+    averages = [frf.n_averages for frf in frfs if frf.n_averages is not None]
+    parents = tuple(frf.source for frf in frfs if frf.source is not None)
+    return replace(first, values=np.concatenate([frf.values for frf in frfs], axis=1),
+                   inputs=tuple(inputs), coherence=None,
+                   n_averages=min(averages) if averages else None,
+                   source=Source(settings={"combined": len(frfs)}, parents=parents))
