@@ -322,6 +322,14 @@ def build_seeds(folder: Path) -> list[Seed]:
                       (csv_file("frf_magphase.csv", closed_header=True),), 0.5))
     write_uff_frf(band, folder / "frf_58b.uff", binary=True)
     seeds.append(Seed("frf_uff_58b", "frf", (SeedFile("frf_58b.uff", "uffb"),), 0.5))
+    # an analyser's ASCII export (SignalCalc style, Latin-1): header of 5 lines, then rows
+    from modalid.io.ascii_frf import write_ascii_frf
+
+    export = write_ascii_frf(band, folder / "frf_export.txt").read_bytes()
+    seeds.append(Seed("frf_ascii_export", "frf", (SeedFile(
+        "frf_export.txt", "csv", header_end=sum(len(line) for line in
+                                                export.splitlines(keepends=True)[:5]),
+        row_format=True),), 0.5))
 
     # manifests (TOML): the bundled one and one with the other keys; records linked beside
     for name in ("pod_closed.uff", "pod_semi_open.uff", "pod_open.uff"):

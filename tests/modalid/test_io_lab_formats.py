@@ -217,3 +217,14 @@ def test_info_lists_mat_variables_and_flags_duplicate_dofs(tmp_path, capsys, frf
     uff = write_uff_frf(twice, tmp_path / "twice.uff")
     assert main(["info", "--strict", str(uff)]) == 1
     assert "DUPLICATE DOF output 3-Y: acc3, acc3b" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name", ["signalcalc_export.txt", "tab_export.txt"])
+def test_the_documented_example_exports_read(name):
+    from pathlib import Path
+
+    path = Path(__file__).parents[2] / "docs" / "examples" / name
+    frf = read_frf(path)
+    assert frf.freq[-1] == 1000.0 and frf.df == 50.0
+    exact = MODEL.receptance(frf.freq) * (2j * np.pi * frf.freq) ** 2
+    np.testing.assert_allclose(frf.values, exact, atol=1e-9)  # written to 9 decimals
