@@ -360,8 +360,9 @@ def impact_spectra(records: Sequence[Record], force: str, responses: Sequence[st
     Raises
     ------
     ImpactError
-        If the records differ in sampling rate, no hit is found, the frames would be
-        shorter than 2 samples, or every hit is rejected (and ``keep_rejected`` is off).
+        If the records differ in sampling rate, records of one hit each differ in length
+        (and no frame length is given), no hit is found, the frames would be shorter than 2
+        samples, or every hit is rejected (and ``keep_rejected`` is off).
     ChannelError
         If a channel is missing or holds NaN / inf samples.
     """
@@ -385,6 +386,13 @@ def impact_spectra(records: Sequence[Record], force: str, responses: Sequence[st
         spans = [b - a for a, b in zip(starts, [*starts[1:], record.n_samples], strict=True)]
         found.append((r, record, triggers, starts, spans))
     notes: list[str] = []
+    single = [(record, triggers) for _, record, triggers, _, _ in found if len(triggers) == 1]
+    if settings.frame_samples is None and len(single) == len(found) > 1 and len(
+            {record.n_samples for record, _ in single}) > 1:
+        shown = ", ".join(f"{_path(record) or f'record {r + 1}'} {record.n_samples}"
+                          for r, (record, _) in enumerate(single))
+        raise ImpactError(f"hits of different lengths ({shown} samples): give the frame "
+                          "length (--nperseg / --df) to frame them alike")
     if settings.frame_samples is not None:
         frame = int(settings.frame_samples)
     else:

@@ -189,3 +189,13 @@ def test_records_of_different_rates_are_refused():
 def test_settings_out_of_range(field, value):
     with pytest.raises(ValueError, match=field):
         ImpactSettings(**{field: value})
+
+
+def test_hits_of_different_lengths_need_a_frame_length():
+    short = impact_record(MODEL, fs=FS, n_impacts=1, rng=2, segment_samples=2048,
+                          pretrigger=0.02)
+    with pytest.raises(ImpactError, match="hits of different lengths.*4096.*2048"):
+        impact_spectra([_record(1), short], "force", ["acc1"])
+    framed = impact_spectra([_record(1), short], "force", ["acc1"],
+                            ImpactSettings(frame_samples=1900))
+    assert framed.n_used == 2
