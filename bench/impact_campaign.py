@@ -9,7 +9,8 @@ pre-trigger, response noise 60 dB below the peak), with faults drawn per hit fro
   (the hits are 90-110 N);
 * every campaign: a force offset of 0-5 N and a drift of -2..2 N/s.
 
-A faulty hit is a double hit or a hit whose peak exceeds the range. For each campaign the hits
+A faulty hit is a double hit or a hit whose force signal, offset and drift included (what the
+ADC sees), exceeds the range. For each campaign the hits
 are classified by :func:`modalid.estimate.estimate_impact_frf` (default settings, and with
 ``force_range`` given), and the FRF error is the largest ``|H - H_exact|`` over 0 < f <= 466 Hz
 (the pulse's -20 dB band) relative to max ``|H_exact|``, with and without baseline removal.
@@ -43,15 +44,16 @@ def campaign(seed: int) -> tuple[object, set[int], float]:
         elif rng.random() < 0.15:
             scale[j] = float(rng.uniform(1.2, 2.0))
     offset, drift = float(rng.uniform(0, 5)), float(rng.uniform(-2, 2))
-    clean = impact_record(MODEL, fs=FS, n_impacts=HITS, rng=seed, segment_samples=SEGMENT,
-                          pretrigger=0.02, double_hits=doubles, hit_scale=scale)
-    noise = 1e-3 * float(np.max(np.abs(clean.signal("acc1"))))
+    unclipped = impact_record(MODEL, fs=FS, n_impacts=HITS, rng=seed, segment_samples=SEGMENT,
+                              pretrigger=0.02, double_hits=doubles, hit_scale=scale,
+                              force_offset=offset, force_drift=drift)
+    noise = 1e-3 * float(np.max(np.abs(unclipped.signal("acc1"))))
     record = impact_record(MODEL, fs=FS, n_impacts=HITS, rng=seed, segment_samples=SEGMENT,
                            pretrigger=0.02, double_hits=doubles, hit_scale=scale,
                            force_offset=offset, force_drift=drift, force_range=RANGE,
                            response_noise=Noise(rms=noise))
-    force = clean.signal("force")
-    for j in range(HITS):  # an overload: the true peak (without noise) beyond the range
+    force = unclipped.signal("force")
+    for j in range(HITS):  # an overload: the signal the ADC sees (offset included) beyond it
         if np.max(force[j * SEGMENT:(j + 1) * SEGMENT]) > RANGE:
             faulty.add(j + 1)
     return record, faulty, noise

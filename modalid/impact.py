@@ -82,6 +82,7 @@ PULSE_LEVEL = 0.02  # the pulse is where the force stays above this fraction of 
 END_VALUE = 0.01  # exponential window at the frame end when one is added (decay_rate None)
 FLAT_TOP = 3  # equal samples at a channel's extreme value that mark an ADC overload
 MIN_BASELINE = 8  # pre-trigger samples needed to take the baseline from the pre-trigger
+MERGED_SHOULDER = 0.15  # a fall that speeds up again by this much (of its fastest) is two pulses
 IMPULSIVE_FRACTION = 0.02  # a force above 10 % of its peak for less of the record is a hammer
 
 
@@ -503,6 +504,18 @@ class _Frame:
                    float(sign * f[k_peak]), pulse_end, force_end, start + frame - stop, record.fs,
                    names, sign, k_peak, deviation, extremes)
 
+    def shoulder(self) -> float:
+        """How much the force's fall speeds up again after slowing, relative to its fastest
+        fall [1]: 0 for a single pulse of any usual shape (Gaussian, half sine,
+        ``t exp(-t / tau)``: the falling slope rises to one maximum and dies away), > 0 when a
+        rebound merged with the pulse holds the force up on its way down."""
+        fall = -np.diff(self.sign * self.deviation[self.k_peak:self.pulse_end])
+        if fall.size < 3:
+            return 0.0
+        top = int(np.argmax(fall))
+        after = fall[top:]
+        return float(np.max(after - np.minimum.accumulate(after)) / fall[top])
+
     def windows(self, decay_rate: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Windowed force and responses."""
         exponential = np.exp(-decay_rate * np.arange(self.force.size) / self.fs)
@@ -534,6 +547,11 @@ class _Frame:
                 f"double hit: a second pulse of {rebound[k]:.4g} N "
                 f"({100 * rebound[k] / self.peak:.3g} % of the first) "
                 f"{1e3 * k / self.fs:.3g} ms after the peak")
+        shoulder = self.shoulder()
+        if not any(r.startswith("double hit") for r in reasons) and shoulder > MERGED_SHOULDER:
+            reasons.append(
+                f"double hit: the force's fall slows and speeds up again by {100 * shoulder:.3g}"
+                " % of its fastest fall (a rebound merged with the pulse)")
         reasons += self._overloads(settings)
         f_w, _ = self.windows(decay_rate)
         power = np.abs(np.fft.rfft(f_w)) ** 2

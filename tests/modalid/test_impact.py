@@ -199,3 +199,40 @@ def test_hits_of_different_lengths_need_a_frame_length():
     framed = impact_spectra([_record(1), short], "force", ["acc1"],
                             ImpactSettings(frame_samples=1900))
     assert framed.n_used == 2
+
+
+def _shaped(pulse):
+    """A record of two hits of the given pulse shape (samples) with a decaying response."""
+    from modalid.records import Channel, Record
+    from modalid.units import Quantity
+
+    n, start = 4096, 82
+    force = np.zeros(2 * n)
+    response = np.zeros(2 * n)
+    t = np.arange(n - start) / FS
+    for k in range(2):
+        force[k * n + start:k * n + start + pulse.size] = 100.0 * pulse
+        response[k * n + start:(k + 1) * n] = np.exp(-25.0 * t) * np.sin(2 * np.pi * 200 * t)
+    return Record(samples=np.vstack([force, response]), fs=FS,
+                  channels=(Channel("force", Quantity.FORCE),
+                            Channel("acc1", Quantity.ACCELERATION)))
+
+
+@pytest.mark.parametrize(("name", "pulse"), [
+    ("half sine", np.sin(np.pi * np.arange(1, 12) / 12)),
+    ("t exp(-t / tau)", (lambda t: t / 3 * np.exp(1 - t / 3))(np.arange(40.0))),
+    ("gaussian", np.exp(-0.5 * ((np.arange(40.0) - 20) / 3) ** 2)),
+])
+def test_single_pulses_of_any_usual_shape_are_not_double_hits(name, pulse):
+    impact = impact_spectra([_shaped(pulse)], "force", ["acc1"])
+    assert all(h.accepted for h in impact.hits), impact.hits[0].reasons
+
+
+def test_a_rebound_merged_with_the_pulse_is_a_double_hit():
+    # a 25 % rebound 2.7 widths after the peak: no dip between, the force never rises again
+    k = np.arange(60.0)
+    merged = np.exp(-0.5 * ((k - 20) / 3) ** 2) + 0.25 * np.exp(-0.5 * ((k - 28) / 3) ** 2)
+    assert np.all(np.diff(merged[20:]) < 0)  # falling all the way: no second rise to see
+    impact = impact_spectra([_shaped(merged / merged.max())], "force", ["acc1"],
+                            ImpactSettings(keep_rejected=True))
+    assert all("double hit: the force's fall slows" in h.reasons[0] for h in impact.hits)
