@@ -508,13 +508,20 @@ class _Frame:
         """How much the force's fall speeds up again after slowing, relative to its fastest
         fall [1]: 0 for a single pulse of any usual shape (Gaussian, half sine,
         ``t exp(-t / tau)``: the falling slope rises to one maximum and dies away), > 0 when a
-        rebound merged with the pulse holds the force up on its way down."""
+        rebound merged with the pulse holds the force up on its way down. The rise counts
+        only beyond 5 standard deviations of the slope's jitter at rest (the frame's last
+        eighth: sensor noise)."""
         fall = -np.diff(self.sign * self.deviation[self.k_peak:self.pulse_end])
         if fall.size < 3:
             return 0.0
         top = int(np.argmax(fall))
         after = fall[top:]
-        return float(np.max(after - np.minimum.accumulate(after)) / fall[top])
+        rise = float(np.max(after - np.minimum.accumulate(after)))
+        # sensor noise makes the slope jitter: only a rise well above it counts
+        n = self.deviation.size - self.truncated
+        quiet = self.deviation[max(n - n // 8, self.force_end):n]  # the force back at rest
+        jitter = 5.0 * float(np.std(np.diff(quiet))) if quiet.size >= MIN_BASELINE else 0.0
+        return max(rise - jitter, 0.0) / float(fall[top])
 
     def windows(self, decay_rate: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Windowed force and responses."""

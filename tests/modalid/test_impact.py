@@ -236,3 +236,12 @@ def test_a_rebound_merged_with_the_pulse_is_a_double_hit():
     impact = impact_spectra([_shaped(merged / merged.max())], "force", ["acc1"],
                             ImpactSettings(keep_rejected=True))
     assert all("double hit: the force's fall slows" in h.reasons[0] for h in impact.hits)
+
+
+@pytest.mark.parametrize("width", [3, 6, 10])
+def test_force_noise_of_one_percent_makes_no_double_hit(width):
+    # 1 N rms on 100 N pulses: the slope jitters by 1.4 N per sample, which the merged-rebound
+    # rule discounts (5 standard deviations of the jitter at rest)
+    record = _record(8, seed=5, pulse_width=width / FS, force_noise=Noise(rms=1.0))
+    impact = impact_spectra([record], "force", ["acc1"], ImpactSettings(keep_rejected=True))
+    assert all(h.accepted for h in impact.hits), impact.hits[0].reasons
