@@ -13,11 +13,14 @@ __all__ = [
     "CommandLineError",
     "ExtrapolationError",
     "FitError",
+    "ImpactError",
+    "ImpactWarning",
     "InputFileError",
     "LowCoherenceWarning",
     "ManifestError",
     "ModalidError",
     "ModalidWarning",
+    "OffsetWarning",
     "OutputPathError",
     "PodTableError",
     "PodTableOrderWarning",
@@ -140,3 +143,17 @@ class CommandLineError(ModalidError, ValueError):
 
 class SettingError(ModalidError, ValueError):
     """An environment setting has a value the package cannot use (the variable is named)."""
+
+
+class ImpactError(ModalidError, ValueError):
+    """An impact test cannot be processed: no hit above the trigger, every hit rejected,
+    records of different sampling rates (names the file and the hit where known)."""
+
+
+class ImpactWarning(ModalidWarning):
+    """An impact-test fact the user must know: hits rejected or kept, an impulsive force
+    processed as asked, an exponential window added."""
+
+
+class OffsetWarning(ModalidWarning):
+    """A channel carries an offset that the chosen window and detrending do not remove."""

@@ -8,14 +8,16 @@ The spectra come from :func:`modalid.spectral.cross_spectra` (Welch, scipy conve
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from modalid.errors import ChannelError
-from modalid.frf import FRF, FRFQuantity
-from modalid.records import Channel, RecordLike, Source
+from modalid.frf import FRF, FRFQuantity, combine_inputs
+from modalid.impact import ImpactSettings, ImpactSpectra, impact_spectra
+from modalid.records import Channel, Record, RecordLike, Source
 from modalid.spectral import (
     CrossSpectra,
     Detrend,
@@ -25,7 +27,7 @@ from modalid.spectral import (
     cross_spectra,
 )
 
-__all__ = ["estimate_frf", "frf_from_spectra"]
+__all__ = ["estimate_frf", "estimate_impact_frf", "estimate_roving_frf", "frf_from_spectra"]
 
 FRFEstimator = Literal["H1", "H2", "Hv"]
 
@@ -181,6 +183,8 @@ def frf_from_spectra(
     Returns
     -------
     FRF
+        Without coherence when one segment was averaged: it is then 1 at every excited line
+        whatever the noise, so it is undefined, not perfect.
     """
     gff, gfx, gxx = spectra.gff, spectra.gfx, spectra.gxx
     n_in = gff.shape[0]
@@ -211,7 +215,7 @@ def frf_from_spectra(
         quantity=FRFQuantity(quantity),
         outputs=spectra.outputs,
         inputs=spectra.inputs,
-        coherence=coherence,
+        coherence=coherence if spectra.n_averages > 1 else None,  # 1 with one average
         estimator=estimator,
         n_averages=spectra.n_averages,
         window_decay_rate=settings.decay_rate,
@@ -433,3 +437,114 @@ def _frf_quantity(
             path,
         )
     return FRFQuantity.from_order(next(iter(orders)))
+
+
+def estimate_impact_frf(
+    records: Sequence[Record] | Record,
+    *,
+    force: str | None = None,
+    outputs: Sequence[str] | str | None = None,
+    estimator: FRFEstimator = "H1",
+    settings: ImpactSettings | None = None,
+) -> tuple[FRF, ImpactSpectra]:
+    """FRF of an impact (hammer) test: one frame per hit, averaged over every hit.
+
+    Parameters
+    ----------
+    records : Record or sequence of Record
+        The records of one test; each may hold several hits (:mod:`modalid.impact`).
+    force : str, optional
+        The hammer's channel. Default: the only force channel.
+    outputs : str or sequence of str, optional
+        Response channels; default every motion channel.
+    estimator : {"H1", "H2", "Hv"}
+        See :func:`estimate_frf`.
+    settings : ImpactSettings, optional
+        Trigger, frame, windows and checks; default ``ImpactSettings()``.
+
+    Returns
+    -------
+    frf : FRF
+        ``n_averages`` = hits used; ``window_decay_rate`` = the exponential window's rate;
+        no coherence with one hit (it is undefined); every hit and its checks in
+        ``source.settings["impact"]``.
+    impact : ImpactSpectra
+        The hits, accepted or rejected with their reasons, and the notes.
+
+    Raises
+    ------
+    ChannelError
+        If there is no force channel or several and none is named, or a channel is
+        missing or of the wrong kind.
+    ImpactError
+        See :func:`modalid.impact.impact_spectra`.
+    """
+    records = [records] if isinstance(records, Record) else list(records)
+    first = records[0]
+    path = _path_of(first)
+    if force is None:
+        loads = _default_inputs(first, path)
+        if len(loads) > 1:
+            raise ChannelError(loads[1], f"an impact test has one hammer channel; the record "
+                               f"has {len(loads)} load channels ({', '.join(loads)}): name "
+                               "the hammer's", path)
+        force = loads[0]
+    out_names = _names(outputs) if outputs is not None else _default_outputs(first, path)
+    quantity = FRFQuantity(_frf_quantity(first, [force], out_names, path))
+    impact = impact_spectra(records, force, out_names, settings)
+    frf = frf_from_spectra(impact.spectra, estimator=estimator, quantity=quantity,
+                           parent=first.source, pod_length=first.pod_length)
+    parents = tuple(r.source for r in records if r.source is not None)
+    source = Source(settings={**frf.source.settings, "impact": impact.to_dict()},
+                    parents=parents) if frf.source is not None else None
+    return replace(frf, source=source), impact
+
+
+def estimate_roving_frf(
+    records: Sequence[Record],
+    *,
+    force: str | None = None,
+    outputs: Sequence[str] | str | None = None,
+    estimator: FRFEstimator = "H1",
+    settings: ImpactSettings | None = None,
+) -> tuple[FRF, list[ImpactSpectra]]:
+    """FRF matrix of a roving-hammer test: one column per hammer DOF.
+
+    The records are grouped by the (node, direction) of their force channel, in the order
+    the DOFs first appear; each group's hits give one column (:func:`estimate_impact_frf`),
+    and the columns are joined (:func:`modalid.frf.combine_inputs`) into outputs x hammer
+    points, each input named by its DOF (``"3+Z"``). ``FRF.reciprocal()`` then turns it
+    into hammer points x one input, whose fit gives mode shapes over the hammer points.
+
+    Returns
+    -------
+    frf : FRF
+        Without coherence (each column has its own; they are in the parts' provenance).
+    impacts : list of ImpactSpectra
+        One per hammer DOF, in column order.
+
+    Raises
+    ------
+    ChannelError
+        If a record's force channel has no node (the hammer point is unknown).
+    """
+    groups: dict[tuple[int, str | None], list[Record]] = {}
+    for record in records:
+        name = force
+        if name is None:
+            loads = _default_inputs(record, _path_of(record))
+            name = loads[0]
+        channel = record.channel(name)
+        if channel.node is None:
+            raise ChannelError(name, "has no node: a roving-hammer test needs the hammer "
+                               "point of every record (node and direction)", _path_of(record))
+        groups.setdefault((channel.node, channel.direction), []).append(record)
+    columns, impacts = [], []
+    for group in groups.values():
+        frf, impact = estimate_impact_frf(group, force=force, outputs=outputs,
+                                          estimator=estimator, settings=settings)
+        load = frf.inputs[0]
+        label = f"{load.node}{load.direction or ''}"
+        columns.append(replace(frf, inputs=(replace(load, name=label),)))
+        impacts.append(impact)
+    return combine_inputs(columns), impacts
