@@ -175,6 +175,9 @@ def run_test(spec: TestSpec) -> TestResult:
     record = quality = frf = mode = fit = None
     try:
         record = read_record(spec.record)
+        for index, reason in record.source.skipped if record.source else ():
+            logger.warning("test %s: %s: skipped set %d: %s", spec.id, spec.record, index,
+                           reason)
         for role in ("force", "response"):
             name = spec.settings[role]
             if name not in record.channel_names:

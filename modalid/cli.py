@@ -257,6 +257,9 @@ def _cmd_frf(args: argparse.Namespace) -> int:
 
     paths = [Path(p) for p in args.records]
     records = [read_record(p) for p in paths]
+    for path, record in zip(paths, records, strict=True):
+        for index, reason in record.source.skipped if record.source else ():
+            print(f"modalid: warning: {path}: skipped set {index}: {reason}", file=sys.stderr)
     first = records[0]
     for path, record in zip(paths, records, strict=True):
         if args.df is not None and round(record.fs / args.df) < 2:

@@ -12,6 +12,7 @@ import re
 
 import numpy as np
 import pytest
+from modalid_datasets import dataset_path
 
 from modalid.cli import main
 from modalid.errors import ChannelError, InputFileError, ModalidError, UnitError
@@ -604,6 +605,37 @@ def test_info_reports_skipped_sets_and_strict_refuses_them(tmp_path, rng, capsys
     frf = write_uff_frf(_frf(rng), tmp_path / "clean.uff")
     assert main(["info", "--json", "--strict", str(frf)]) == 0
     assert json.loads(capsys.readouterr().out)["skipped"] == []
+
+
+
+def test_frf_warns_of_skipped_sets_one_line_each(tmp_path, rng, capsys):
+    path = _mixed_uff(tmp_path, rng)
+    assert main(["frf", str(path), "-o", str(tmp_path / "h.csv"), "--nperseg", "16"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        f"modalid: warning: {path}: skipped set 4: dataset 58 frequency response function "
+        "(function type 4): not a time response",
+        f"modalid: warning: {path}: skipped set 5: dataset 58 coherence (function type 6): "
+        "not a time response",
+    ]
+
+
+def test_identify_warns_of_skipped_sets_of_a_test_record(tmp_path, rng, capsys):
+    campaign = dataset_path("pod_campaign")
+    record = tmp_path / "pod_closed.uff"
+    frf = write_uff_frf(_frf(rng), tmp_path / "h.uff")
+    record.write_bytes((campaign / "pod_closed.uff").read_bytes() + frf.read_bytes())
+    manifest = tmp_path / "manifest.toml"
+    manifest.write_text(
+        '[campaign]\nname = "one"\n\n[defaults]\nforce = "force"\nresponse = "acc"\n'
+        'window = "rect"\nnperseg = 8192\noverlap = 0.0\n\n[[test]]\nid = "closed"\n'
+        'record = "pod_closed.uff"\npod_length_mm = 760.20\nband = [2150.0, 2950.0]\n')
+    assert main(["identify", str(manifest), "-o", str(tmp_path / "out"), "--no-report"]) == 0
+    warned = [line for line in capsys.readouterr().err.splitlines()
+              if line.startswith("modalid: warning:")]
+    assert [line.split(": skipped set ")[1][:2] for line in warned] == ["4:", "5:"]
+    assert warned[0].startswith(f"modalid: warning: test closed: {record}: skipped set 4: "
+                                "dataset 58 frequency response function (function type 4)")
 
 
 @pytest.mark.parametrize(
