@@ -83,7 +83,10 @@ HANG = "hang"
 CRASH = "worker crash"
 SILENT = "silently wrong"
 LINE_CUT = "line-boundary cut (allowed)"
-READER_CLASSES = (VALID, NAMED, UNNAMED, UNTYPED, HANG, CRASH, SILENT, LINE_CUT)
+SKIP_REPORTED = "set skipped and reported"
+TEST_REFUSED = "one manifest test refused"
+READER_CLASSES = (VALID, SKIP_REPORTED, TEST_REFUSED, NAMED, UNNAMED, UNTYPED, HANG, CRASH,
+                  SILENT, LINE_CUT)
 READER_GATE = (UNTYPED, HANG, CRASH, SILENT)
 
 CLI_OK = "exit 0"
@@ -663,7 +666,7 @@ def _wrong_type(rng: random.Random, data: bytes, sf: SeedFile, m: Mutation,
             m.data = _replace(data, key.end(), end, value)
             m.detail = f"header {key.group(2).decode()}:{value.decode()}"
             m.info["channel_line"] = (key.group(2).split(b" ")[0] in _CHANNEL_LINES
-                                      and b"=" not in value)
+                                      and b"=" not in value and bool(value.strip()))
             return m
     return _mutate_bytes("number_edit", rng, data, sf)
 
@@ -733,7 +736,7 @@ def fingerprint(obj: Any) -> dict[str, Any]:
     if isinstance(obj, Record):
         return {"kind": "record", "n_struct": len(obj.channels), "n_rows": obj.n_samples,
                 "meta": (tuple(_channel_key(c) for c in obj.channels), obj.fs, obj.pod_length),
-                "problems": _record_problems(obj)}
+                "problems": _record_problems(obj), "skipped": _n_skipped(obj)}
     if isinstance(obj, FRF):
         return {"kind": "frf",
                 "n_struct": (len(obj.outputs), len(obj.inputs), obj.coherence is not None),
@@ -741,13 +744,14 @@ def fingerprint(obj: Any) -> dict[str, Any]:
                 "meta": (tuple(_channel_key(c) for c in obj.outputs),
                          tuple(_channel_key(c) for c in obj.inputs), obj.quantity.value,
                          obj.estimator),
-                "problems": _frf_problems(obj)}
+                "problems": _frf_problems(obj), "skipped": _n_skipped(obj)}
     if isinstance(obj, Manifest):
         return {"kind": "manifest", "n_struct": len(obj.tests), "n_rows": len(obj.tests),
                 "meta": (obj.name, tuple((t.id, t.record.name, t.pod_length,
                                           tuple(sorted(map(str, t.settings.items()))))
                                          for t in obj.tests)),
-                "problems": _manifest_problems(obj)}
+                "problems": _manifest_problems(obj),
+                "test_errors": tuple(t.error for t in obj.tests if t.error is not None)}
     if isinstance(obj, PodTable):
         columns = (obj.f_n, obj.zeta, obj.f_n_std, obj.zeta_std, obj.k_t_std, obj.c_t_std)
         return {"kind": "podtable", "n_struct": tuple(c is not None for c in columns),
@@ -758,6 +762,11 @@ def fingerprint(obj: Any) -> dict[str, Any]:
                 "problems": _geometry_problems(obj)}
     return {"kind": type(obj).__name__, "n_struct": 0, "n_rows": 0, "meta": None,
             "problems": [f"reader returned a {type(obj).__name__}"]}
+
+
+def _n_skipped(obj: Record | FRF) -> int:
+    """Number of sets the reader skipped and listed in the provenance (UFF files)."""
+    return len(obj.source.skipped) if obj.source is not None else 0
 
 
 _DIRECTIONS = {None, "+X", "-X", "+Y", "-Y", "+Z", "-Z", "+RX", "-RX", "+RY", "-RY", "+RZ",
@@ -840,10 +849,13 @@ def _manifest_problems(m: Manifest) -> list[str]:
             problems.append(f"{where}: overlap {s['overlap']!r} accepted")
         if "nperseg" in s and not (isinstance(s["nperseg"], int) and s["nperseg"] >= 2):
             problems.append(f"{where}: nperseg {s['nperseg']!r} accepted")
-        for key in ("df", "exp_decay"):
-            if key in s and not (isinstance(s[key], float) and math.isfinite(s[key])
-                                 and s[key] > 0):
-                problems.append(f"{where}: {key} {s[key]!r} accepted")
+        if "df" in s and not (isinstance(s["df"], float) and math.isfinite(s["df"])
+                              and s["df"] > 0):
+            problems.append(f"{where}: df {s['df']!r} accepted")
+        # exp_decay 0 is the force window without an exponential (manifest schema: >= 0)
+        if "exp_decay" in s and not (isinstance(s["exp_decay"], float)
+                                     and math.isfinite(s["exp_decay"]) and s["exp_decay"] >= 0):
+            problems.append(f"{where}: exp_decay {s['exp_decay']!r} accepted")
         for key in ("band", "survey_band"):
             if key in s and not _band_ok(s[key]):
                 problems.append(f"{where}: {key} {s[key]!r} accepted")
@@ -900,8 +912,17 @@ def judge(seed_fp: dict[str, Any], fp: dict[str, Any], seed: Seed, mutation: Mut
         return SILENT, fp["problems"][0]
     if fp["kind"] != seed_fp["kind"]:
         return SILENT, f"read as {fp['kind']} instead of {seed_fp['kind']}"
+    new_errors = [e for e in fp.get("test_errors", ()) if e not in seed_fp["test_errors"]]
+    if new_errors:  # by design: a bad [[test]] entry fails that test only (manifest.py)
+        if not any(sf.name in e for sf in seed.files for e in new_errors):
+            return SILENT, f"a test refused without naming the manifest: {new_errors[0]}"
+        return TEST_REFUSED, new_errors[0]
     sf = next(s for s in seed.files if s.name == mutation.target)
     struct_lost = _lost(seed_fp["n_struct"], fp["n_struct"])
+    if struct_lost and fp.get("skipped", 0) > seed_fp.get("skipped", 0):
+        lost = _n_lost(seed_fp["n_struct"], fp["n_struct"])
+        if lost <= fp["skipped"] - seed_fp["skipped"]:  # by design: listed in source.skipped
+            return SKIP_REPORTED, f"{_struct_text(fp)} read, {lost} set(s) skipped and listed"
     rows_lost = fp["n_rows"] < seed_fp["n_rows"]
     if mutation.kind == "truncate_line" and (struct_lost or rows_lost or fp != seed_fp):
         return LINE_CUT, "cut at a line boundary"
@@ -926,6 +947,13 @@ def judge(seed_fp: dict[str, Any], fp: dict[str, Any], seed: Seed, mutation: Mut
     if mutation.info.get("channel_line"):
         return SILENT, "a channel line without key=value pairs accepted (its metadata dropped)"
     return VALID, ""
+
+
+def _n_lost(seed_struct: Any, struct: Any) -> int:
+    """How many channels / outputs / inputs / coherence sets the read lost."""
+    if isinstance(seed_struct, tuple):
+        return sum(max(0, int(a) - int(b)) for a, b in zip(seed_struct, struct, strict=True))
+    return max(0, seed_struct - struct)
 
 
 def _lost(seed_struct: Any, struct: Any) -> bool:
@@ -1271,8 +1299,7 @@ def build_cli_cases(n: int, seed_value: int, seeds: list[Seed], seed_folder: Pat
     add(["hexvib", "milling", "--operation", "roughing", "--direction", "up", *pose,
          "--mass", "40.6", "--rpm", "1000", "2000", "100", "--output", "{case}"], True,
         "milling --output a folder")
-    small_map = ["--config", "6", "--masses", "40.6", "--heights", "930", "--rpm", "1000",
-                 "20000", "100"]
+    small_map = ["--masses", "40.6", "--heights", "930", "--rpm", "1000", "20000", "100"]
     add(["hexvib", "map", *small_map, "--output", "{case}/map"], False, "baseline map")
     for limit in ("0", "-1", "nan", "inf"):
         add(["hexvib", "map", *small_map, "--limit", limit, "--output", "{case}/map"], True,
@@ -1286,6 +1313,8 @@ def build_cli_cases(n: int, seed_value: int, seeds: list[Seed], seed_folder: Pat
         else:
             argv += [option, value]
         add(argv, True, f"map {option} {value}")
+    add(["hexvib", "map", "--config", "9", "--rpm", "1000", "20000", "100", "--output",
+         "{case}/map"], True, "map --config 9 (Table 2 has 1..6)")
     add(["hexvib", "map", *small_map, "--output", "{case}/existing"], True,
         "map --output an existing file", files={"existing": b"keep me\n"})
     add(["hexvib", "run", "{case}/nosuch.toml", "--fast", "--output", "{case}/r"], True,
@@ -1324,7 +1353,8 @@ def build_cli_cases(n: int, seed_value: int, seeds: list[Seed], seed_folder: Pat
             "geometry": ["hexvib", "modes", *pose, "--mass", "40.6", "--geometry", main],
         }[kind]
         note += f" [reader: {judged}]"
-        cases.append(CliCase(argv, folder_target or judged not in (VALID, LINE_CUT), note,
+        cases.append(CliCase(argv, folder_target or judged not in (VALID, LINE_CUT,
+                                                                   SKIP_REPORTED), note,
                              files=files, links=seed.links,
                              timeout=300.0 if kind == "run" else 60.0))
     return cases
@@ -1514,6 +1544,7 @@ def _groups(args: argparse.Namespace, seeds: list[Seed], seed_folder: Path,
     out: list[str] = []
     for cls, key in ((UNTYPED, "signature"), (HANG, "signature"), (CRASH, "signature"),
                      (SILENT, "reason"), (UNNAMED, "signature"), (LINE_CUT, "reason"),
+                     (SKIP_REPORTED, "mutation"), (TEST_REFUSED, "mutation"),
                      (NAMED, "signature"), (VALID, "mutation")):
         group = [r for r in reads if r["cls"] == cls]
         if not group:
@@ -1527,7 +1558,7 @@ def _groups(args: argparse.Namespace, seeds: list[Seed], seed_folder: Path,
                     sig = re.sub(r"'[^']*'|\"[^\"]*\"", "'S'", sig)
                 sig = re.sub(r"-?\b\d[\d.e+-]*|\b(nan|inf)\b", "N", sig)
             sigs[sig].append(r)
-        limit = 12 if cls in (NAMED, VALID, LINE_CUT) else 1000
+        limit = 12 if cls in (NAMED, VALID, LINE_CUT, SKIP_REPORTED, TEST_REFUSED) else 1000
         out += ["", f"### {cls}: {len(group):,} in {len(sigs)} groups", ""]
         for number, (sig, members) in enumerate(
                 sorted(sigs.items(), key=lambda kv: -len(kv[1]))[:limit]):

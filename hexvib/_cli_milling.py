@@ -308,6 +308,9 @@ def _run_map(args: argparse.Namespace) -> int:
         operations = [c for c in operations
                       if f"{c.operation.value}-{c.direction.value}" in wanted]
     if args.heights is not None:
+        if args.config:  # it would be ignored: the heights define the configurations
+            raise MillingInputError("--config picks Table 2 configurations, --heights "
+                                    "defines others instead: give one or the other")
         masses = args.masses or [40.6, 90.6]
         configurations = [TableConfiguration(0, f"Z {z:g} mm, {m:g} kg",
                                              Pose.from_mm_deg(0, 0, z), m)

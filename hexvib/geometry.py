@@ -244,6 +244,10 @@ class HexapodGeometry:
     def from_mapping(cls, data: Mapping[str, Any], *, path: str = "<mapping>") -> HexapodGeometry:
         """Geometry from the parsed content of a geometry file (module docstring)."""
         try:
+            unknown = sorted(set(data) - {"name", "base", "platform", "limits"})
+            if unknown:
+                raise HexvibInputError(f"unknown top-level key(s) {', '.join(unknown)} "
+                                       "(known: name, [base], [platform], [limits])")
             base = _joints_from(data["base"], "base")
             platform = _joints_from(data["platform"], "platform")
             limits = data["limits"]
@@ -253,14 +257,12 @@ class HexapodGeometry:
                 ("stroke_x_mm", "stroke_x"),
                 ("stroke_y_mm", "stroke_y"),
                 ("stroke_z_mm", "stroke_z"),
-            ):
-                if key in limits:
-                    low, high = _limits(limits[key], key, "mm")
-                    fields[field_name] = (low * _MM, high * _MM)
-            if "payload_mass_kg" in limits:
-                fields["payload_mass_range"] = _limits(
-                    limits["payload_mass_kg"], "payload_mass_kg", "kg"
-                )
+            ):  # required in a file: a missing line would leave that axis unlimited
+                low, high = _limits(limits[key], key, "mm")
+                fields[field_name] = (low * _MM, high * _MM)
+            fields["payload_mass_range"] = _limits(
+                limits["payload_mass_kg"], "payload_mass_kg", "kg"
+            )
             for key, field_name in (("universal_joint_angle_deg", "universal_joint_limit"),
                                     ("spherical_joint_angle_deg", "spherical_joint_limit")):
                 if key in limits:

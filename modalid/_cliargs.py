@@ -168,14 +168,24 @@ def output_folder(text: str) -> Path:
 def memory_limit() -> int:
     """Bytes a command may plan to allocate: half the memory the system reports available.
 
-    Falls back to half the physical memory, and to 4 GiB where neither is reported.
+    Falls back to half the physical memory, and to 4 GiB where neither is reported; never
+    more than half the process's address-space limit (``ulimit -v``, a batch job's cap) when
+    one is set, since an allocation beyond it fails however much memory the machine has.
     """
+    limit = 4 << 30
     for name in ("SC_AVPHYS_PAGES", "SC_PHYS_PAGES"):
         with contextlib.suppress(ValueError, OSError, AttributeError):
             pages = os.sysconf(name)
             if pages > 0:
-                return int(pages * os.sysconf("SC_PAGE_SIZE") // 2)
-    return 4 << 30
+                limit = int(pages * os.sysconf("SC_PAGE_SIZE") // 2)
+                break
+    with contextlib.suppress(ImportError, ValueError, OSError):
+        import resource  # POSIX only
+
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+        if soft != resource.RLIM_INFINITY and soft > 0:
+            limit = min(limit, soft // 2)
+    return limit
 
 
 def _bytes(n: float) -> str:

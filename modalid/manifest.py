@@ -48,7 +48,9 @@ list of known ones):
 Which errors stop what:
 
 * **Whole manifest** (:func:`read_manifest` raises :class:`~modalid.errors.ManifestError`
-  naming the file and the key, and nothing runs): the file cannot be read or is not TOML; an
+  naming the file and the key, and nothing runs): the file cannot be read or is not TOML; its
+  last line has no line end (as for CSV files: the file may be cut short, and a cut inside a
+  number or before a ``[[test]]`` would read as another valid manifest); an
   unknown top-level table or key; a malformed ``[campaign]`` or ``[defaults]`` (they concern
   every test); ``test`` missing, empty, or an entry that is not a table; an ``id`` malformed
   or used twice (ids name the output files).
@@ -306,7 +308,8 @@ def read_manifest(path: str | Path) -> Manifest:
     """
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        data = tomllib.loads(text)
     except FileNotFoundError as err:
         raise ManifestError(f"{path}: manifest not found") from err
     except IsADirectoryError as err:
@@ -315,6 +318,10 @@ def read_manifest(path: str | Path) -> Manifest:
         raise ManifestError(f"{path}: cannot read the manifest ({err.strerror or err})") from err
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise ManifestError(f"{path}: not a valid TOML manifest ({err})") from err
+    if text.strip() and not text.endswith(("\n", "\r")):
+        raise ManifestError(f"{path}: the last line has no line end, so the file may be cut "
+                            "short (a cut inside a number or before a [[test]] reads as a "
+                            "valid, different manifest); end the file with a line end")
     unknown = [key for key in data if key not in _TOP_KEYS]
     if unknown:
         raise ManifestError(f"{path}: unknown top-level table(s) or key(s) "

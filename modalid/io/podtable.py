@@ -14,7 +14,8 @@ Format (the bundled ``datasets/paper_table1.csv`` is an example)::
   ``kN/mm``, ``MN/m``; damping ``N s/m``, ``N s/mm``, ``kN s/m``. Values are converted to SI
   once, here.
 * A row with the wrong number of fields, an empty or non-numeric value, NaN / inf, a length,
-  stiffness or frequency <= 0, or a damping, damping ratio or standard deviation < 0 raises
+  stiffness or frequency <= 0, a damping, damping ratio or standard deviation < 0, or a
+  damping ratio >= 1 (a pod mode is underdamped; ``3.7`` in a ``[1]`` column is a % slip) raises
   :class:`~modalid.errors.PodTableError` naming the file and line. The file is UTF-8 text;
   other bytes raise :class:`~modalid.errors.InputFileError` naming the line.
 * Rows may come in any order: a row whose pod length is below the one of the row before is
@@ -241,6 +242,9 @@ def _parse_row(
             raise PodTableError(f"{file}, line {number}: {name} must be > 0, got {value}")
         if name in _NON_NEGATIVE and row[name] < 0:
             raise PodTableError(f"{file}, line {number}: {name} must be >= 0, got {value}")
+        if name == "zeta" and row[name] >= 1:  # a pod mode is underdamped; 3.7 is a % slip
+            raise PodTableError(f"{file}, line {number}: zeta must be a damping ratio < 1, "
+                                f"got {value} (a percentage needs the column unit [%])")
     return row
 
 

@@ -86,6 +86,10 @@ def _one_error_line(err, match):
         (["map", "--masses", "50"], "--masses needs --heights"),
         (["map", "--heights", "930", "--masses", "500"], "--mass 500 kg is outside"),
         (["map", "--heights", "inf"], "--heights: must be a finite number"),
+        (["map", "--config", "9", "--heights", "930"], "--config picks Table 2 configurations, "
+                                                      "--heights defines others instead"),
+        (["map", "--config", "6", "--heights", "930", "--masses", "40.6"], "give one or the "
+                                                                           "other"),
     ],
 )
 def test_bad_arguments_are_one_line_and_exit_2(tmp_path, monkeypatch, capsys, argv, match):
@@ -103,6 +107,39 @@ def test_memory_limit_names_size_and_limit(capsys, monkeypatch):
     _one_error_line(err, "1000 frequency lines (--n) need about 4.1 MB of memory; the limit is "
                          "1 MB")
     assert "at most 244" in err
+
+
+def test_memory_limit_respects_the_address_space_limit(capsys, monkeypatch):
+    import resource
+
+    cap = 1 << 30  # ulimit -v of 1 GiB: a 7.45 GiB axis must be refused, not a MemoryError
+    monkeypatch.setattr(resource, "getrlimit", lambda which: (cap, resource.RLIM_INFINITY))
+    assert _cliargs.memory_limit() <= cap // 2
+    code, _, err = _run(capsys, ["sweep", "--z", "710", "930", "1e9", "--mass", "40.6"])
+    assert code == 2
+    _one_error_line(err, "1e+09 points of one sweep axis need about 8 GB of memory; the limit "
+                         "is 537 MB")
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (lambda text: "colour = 'red'\n" + text, "unknown top-level key(s) colour (known: name, "
+                                                "[base], [platform], [limits])"),
+        (lambda text: text.replace("stroke_z_mm", "# stroke_z_mm"), "missing key 'stroke_z_mm'"),
+        (lambda text: text.replace("payload_mass_kg", "payload_mass"),
+         "missing key 'payload_mass_kg'"),
+    ],
+)
+def test_geometry_file_unknown_or_missing_key_is_one_line(tmp_path, capsys, edit, match):
+    from hexvib.geometry import PAPER_GEOMETRY_FILE
+
+    path = tmp_path / "g.toml"
+    path.write_text(edit(PAPER_GEOMETRY_FILE.read_text()))
+    code, _, err = _run(capsys, ["modes", *POSE, "--geometry", str(path)])
+    assert code == 2
+    _one_error_line(err, match)
+    assert str(path) in err
 
 
 @pytest.mark.parametrize(

@@ -3,6 +3,7 @@ test only, and the campaign still runs the others."""
 
 import re
 import shutil
+import tomllib
 
 import pytest
 from modalid_datasets import dataset_path
@@ -67,6 +68,18 @@ def _write(tmp_path, text):
 def test_whole_manifest_errors_name_file_and_key(tmp_path, text, match):
     with pytest.raises(ManifestError, match=match):
         read_manifest(_write(tmp_path, text))
+
+
+def test_a_manifest_cut_inside_its_last_line_is_refused(tmp_path):
+    # cut inside the second test's pod length: valid TOML, a different campaign
+    text = BASE[:BASE.index("968.9") + 2]
+    assert len(tomllib.loads(text)["test"]) == 2  # the cut file parses: no format error
+    with pytest.raises(ManifestError, match=r"m.toml: the last line has no line end"):
+        read_manifest(_write(tmp_path, text))
+    cut = BASE[:BASE.rindex("[[test]]") - 1]  # one whole test gone, no line end either
+    with pytest.raises(ManifestError, match=r"m.toml: the last line has no line end"):
+        read_manifest(_write(tmp_path, cut))
+    assert len(read_manifest(_write(tmp_path, cut + "\n")).tests) == 1  # a line-boundary cut
 
 
 def test_a_folder_as_manifest(tmp_path):

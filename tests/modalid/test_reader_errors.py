@@ -15,7 +15,13 @@ import pytest
 from modalid_datasets import dataset_path
 
 from modalid.cli import main
-from modalid.errors import ChannelError, InputFileError, ModalidError, UnitError
+from modalid.errors import (
+    ChannelError,
+    InputFileError,
+    ModalidError,
+    PodTableError,
+    UnitError,
+)
 from modalid.frf import FRF
 from modalid.io import (
     CsvStream,
@@ -24,6 +30,7 @@ from modalid.io import (
     read_csv_record,
     read_frf,
     read_npy_record,
+    read_podtable_csv,
     read_record,
     read_uff_frf,
     read_uff_record,
@@ -384,6 +391,58 @@ def test_npy_value_overflowing_in_si_names_channel_and_sample(tmp_path):
     with pytest.raises(ChannelError, match=r"channel 'a': 1e\+308 at sample 11 overflows"):
         read_npy_record(tmp_path / "g.npy")
 
+
+# ------------------------------------------------------------------------------------------
+# CSV headers: channel lines of key=value pairs, the FRF header a closed set
+# ------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("value", ["nan", "100 mV/g", "sensitivity=100 mV/g; +Z"])
+def test_csv_channel_line_without_key_value_pairs_names_the_line(tmp_path, value):
+    path = _lab_csv(tmp_path / "r.csv", extra_header=[f"# channel acc: {value}"])
+    with pytest.raises(InputFileError, match=r"r.csv \(line 3\): channel 'acc': '[^']+' is "
+                       r"not a key=value pair"):
+        read_csv_record(path)
+
+
+def test_csv_channel_line_with_no_properties_declares_the_channel(tmp_path):
+    path = _lab_csv(tmp_path / "r.csv", extra_header=["# channel acc:"])
+    assert read_csv_record(path).channel("acc").sensitivity == 1.0
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (("# n_averages: 7", "# n_average: 7"), r"\(line 3\): unknown header key 'n_average' "
+         r"\(known: quantity, estimator, n_averages, window_decay_rate, pod_length, "
+         r"output <name>, input <name>\)"),
+        (("# window_decay_rate:", "# window_decay_rat:"),
+         r"\(line 4\): unknown header key 'window_decay_rat'"),
+        (("# output acc1:", "# otput acc1:"), r"\(line 5\): unknown header key 'otput acc1'"),
+        (("# input force:", "# channel force:"), r"\(line 6\): '# channel force:' belongs in a "
+         r"record"),
+        (("node=2", "nodes=2"), r"\(line 5\): output 'acc1': unknown keys \['nodes'\] "
+         r"\(known: quantity, node, direction\)"),
+    ],
+)
+def test_csv_frf_unknown_header_key_names_the_line(tmp_path, rng, edit, match):
+    path = write_csv_frf(_frf(rng), tmp_path / "h.csv")
+    text = path.read_text()
+    assert edit[0] in text
+    path.write_text(text.replace(edit[0], edit[1], 1))
+    with pytest.raises(InputFileError, match=r"h.csv " + match):
+        read_csv_frf(path)
+
+
+@pytest.mark.parametrize(("unit", "value"), [("1", "3.7"), ("1", "1"), ("%", "120")])
+def test_pod_table_damping_ratio_of_one_or_more_names_the_line(tmp_path, unit, value):
+    path = tmp_path / "pods.csv"
+    path.write_text(f"label,pod_length [mm],f_n [Hz],zeta [{unit}],k_t [N/m],c_t [N s/m]\n"
+                    "closed,760.2,2546,0.033,2.50e8,1031\n"
+                    f"open,968.9,2368,{value},1.05e8,366\n")
+    with pytest.raises(PodTableError, match=rf"pods.csv, line 3: zeta must be a damping ratio "
+                       rf"< 1, got {value} \(a percentage needs the column unit \[%\]\)"):
+        read_podtable_csv(path)
+    path.write_text(path.read_text().replace(f",{value},", ",3.7,").replace(f"[{unit}]", "[%]"))
+    assert read_podtable_csv(path).zeta[1] == pytest.approx(0.037, rel=1e-12)
 
 # ------------------------------------------------------------------------------------------
 # UFF: nothing skipped without a word

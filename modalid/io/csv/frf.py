@@ -25,6 +25,7 @@ from modalid.io._common import (
 )
 from modalid.io.atomic import atomic_write
 from modalid.io.csv.layout import (
+    FRF_KEYS,
     _Header,
     _read_header,
     _split_column,
@@ -106,6 +107,7 @@ def read_csv_frf(path: str | Path, *, strict: bool = False) -> FRF:
     path = require_file(path)
     header = _read_header(path)
     refuse_keys(header, ("fs",), "a CSV record", "an FRF")
+    _refuse_unknown_keys(header, path)
     raw = [_split_column(c) for c in header.columns]
     names = [n for n, _ in raw]
     units = {n: u for n, u in raw}
@@ -232,6 +234,33 @@ def read_csv_frf(path: str | Path, *, strict: bool = False) -> FRF:
         source=Source.from_file(path),
         pod_length=pod_length,
     )
+
+
+_FRF_HEADER_KEYS = (*FRF_KEYS, "pod_length", "output <name>", "input <name>")
+_FRF_CHANNEL_KEYS = ("quantity", "node", "direction")
+
+
+def _refuse_unknown_keys(header: _Header, path: Path) -> None:
+    """InputFileError naming the line of a header key an FRF does not have.
+
+    The FRF header is a closed set: a misspelt ``# n_average:`` or ``# window_decay_rat:``
+    would otherwise be dropped, and with it the number of averages or the window's added
+    damping that every fit removes.
+    """
+    for key in header.metadata:
+        raise InputFileError(path, f"unknown header key '{key}' (known: "
+                             f"{', '.join(_FRF_HEADER_KEYS)})", header.where(key))
+    for name in header.specs["channel"]:
+        raise InputFileError(path, f"'# channel {name}:' belongs in a record; an FRF "
+                             "declares '# output <name>:' / '# input <name>:'",
+                             header.where(f"channel {name}"))
+    for kind in ("output", "input"):
+        for name, spec in header.specs[kind].items():
+            unknown = sorted(set(spec) - set(_FRF_CHANNEL_KEYS))
+            if unknown:
+                raise InputFileError(path, f"{kind} '{name}': unknown keys {unknown} (known: "
+                                     f"{', '.join(_FRF_CHANNEL_KEYS)})",
+                                     header.where(f"{kind} {name}"))
 
 
 def _frf_header(

@@ -30,6 +30,7 @@ _ENTRY = re.compile(r"^([A-Za-z_][\w .-]*?)\s*:\s*(.*)$")
 _COLUMN = re.compile(r"^\s*(.*?)\s*(?:\[([^\]]*)\])?\s*$")
 _TIME_NAMES = ("time", "t")
 _TIME_UNITS = {None: 1.0, "": 1.0, "s": 1.0, "ms": 1e-3}
+_PAIR = re.compile(r"[A-Za-z_]\w*\s*=.*")
 _CHANNEL_KEYS = {"quantity", "unit", "sensitivity", "node", "direction"}
 _RECORD_KEYS = ("fs", "pod_length")
 FRF_KEYS = ("quantity", "estimator", "n_averages", "window_decay_rate")
@@ -102,6 +103,7 @@ def _read_header(path: Path) -> _Header:
                 kind, name, spec = special.group(1).lower(), special.group(2), special.group(3)
                 if name in header.specs[kind]:
                     raise ChannelError(name, f"{kind} declared twice (line {number})", path)
+                _check_pairs(spec, kind, name, path, number)
                 header.specs[kind][name] = parse_tokens(spec)
                 header.lines[f"{kind} {name}"] = number
                 continue
@@ -117,6 +119,20 @@ def _read_header(path: Path) -> _Header:
     if blank:
         raise InputFileError(path, "empty file (no header block, no column row)")
     raise InputFileError(path, "no column row after the header block")
+
+
+def _check_pairs(spec: str, kind: str, name: str, path: Path, number: int) -> None:
+    """InputFileError naming the line when a channel line's value is not all ``key=value``.
+
+    ``# channel acc: 100 mV/g`` or ``# channel acc: nan`` would otherwise declare nothing and
+    the sensitivity, node or direction meant there would be lost without a word. An empty
+    value (``# input force:``) declares the channel without properties.
+    """
+    bad = next((piece.strip() for piece in spec.split(";")
+                if piece.strip() and not _PAIR.fullmatch(piece.strip())), None)
+    if bad is not None:
+        raise InputFileError(path, f"{kind} '{name}': '{bad}' is not a key=value pair "
+                             "(write key=value; key=value ...)", f"line {number}")
 
 
 def refuse_keys(header: _Header, keys: tuple[str, ...], other: str, this: str) -> None:
