@@ -875,8 +875,9 @@ def _podtable_problems(p: PodTable) -> list[str]:
             problems.append(f"non-finite {name} accepted")
         elif name in ("pod_length", "k_t", "f_n") and np.any(values <= 0):
             problems.append(f"{name} <= 0 accepted")
-        elif name == "zeta" and np.any((values <= 0) | (values >= 1)):
-            problems.append("zeta outside (0, 1) accepted")
+        elif name == "zeta" and np.any((values < 0) | (values >= 1)
+                                       | ((values == 0) != (np.asarray(p.c_t) == 0))):
+            problems.append("zeta outside (0, 1) accepted (0 only for an undamped row, c_t 0)")
         elif name != "zeta" and np.any(values < 0):
             problems.append(f"negative {name} accepted")
     if len(p.pod_length) < 1:

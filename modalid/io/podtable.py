@@ -15,8 +15,10 @@ Format (the bundled ``datasets/paper_table1.csv`` is an example)::
   once, here.
 * A row with the wrong number of fields, an empty or non-numeric value, NaN / inf, a length,
   stiffness or frequency <= 0, a damping, damping ratio or standard deviation < 0, or a
-  damping ratio >= 1 (a pod mode is underdamped; ``3.7`` in a ``[1]`` column is a % slip) raises
-  :class:`~modalid.errors.PodTableError` naming the file and line. The file is UTF-8 text;
+  damping ratio >= 1 (a pod mode is underdamped; ``3.7`` in a ``[1]`` column is a % slip),
+  or a row whose ``zeta`` is 0 and ``c_t`` is not, or the other way round
+  (``c_t = 2 zeta k_t / omega_n``), raises :class:`~modalid.errors.PodTableError` naming the
+  file and line. The file is UTF-8 text;
   other bytes raise :class:`~modalid.errors.InputFileError` naming the line.
 * Rows may come in any order: a row whose pod length is below the one of the row before is
   sorted into place with a :class:`~modalid.errors.PodTableOrderWarning` naming both lines
@@ -245,6 +247,11 @@ def _parse_row(
         if name == "zeta" and row[name] >= 1:  # a pod mode is underdamped; 3.7 is a % slip
             raise PodTableError(f"{file}, line {number}: zeta must be a damping ratio < 1, "
                                 f"got {value} (a percentage needs the column unit [%])")
+    if "zeta" in row and (row["zeta"] == 0) != (row["c_t"] == 0):
+        # c_t = 2 zeta k_t / omega_n: an undamped mode has no damping, and only it
+        raise PodTableError(f"{file}, line {number}: zeta {row['zeta']:g} and c_t "
+                            f"{row['c_t']:g} N s/m contradict each other (c_t = 2 zeta k_t / "
+                            "omega_n: one is 0 only when the other is)")
     return row
 
 

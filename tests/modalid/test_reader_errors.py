@@ -444,6 +444,19 @@ def test_pod_table_damping_ratio_of_one_or_more_names_the_line(tmp_path, unit, v
     path.write_text(path.read_text().replace(f",{value},", ",3.7,").replace(f"[{unit}]", "[%]"))
     assert read_podtable_csv(path).zeta[1] == pytest.approx(0.037, rel=1e-12)
 
+
+@pytest.mark.parametrize(("zeta", "c_t"), [("0", "726"), ("0.037", "0")])
+def test_pod_table_zeta_and_c_t_zero_only_together(tmp_path, zeta, c_t):
+    path = tmp_path / "pods.csv"
+    text = ("label,pod_length [mm],f_n [Hz],zeta [1],k_t [N/m],c_t [N s/m]\n"
+            "closed,760.2,2546,0.033,2.50e8,1031\n"
+            "semi-open,864.55,2466,{},1.46e8,{}\n")
+    path.write_text(text.format(zeta, c_t))
+    with pytest.raises(PodTableError, match=r"pods.csv, line 3: zeta .* and c_t .* contradict"):
+        read_podtable_csv(path)
+    path.write_text(text.format("0", "0"))  # an undamped row: both 0
+    assert read_podtable_csv(path).c_t[1] == 0.0
+
 # ------------------------------------------------------------------------------------------
 # UFF: nothing skipped without a word
 # ------------------------------------------------------------------------------------------
@@ -467,6 +480,17 @@ def test_uff_edited_dataset_number_is_reported_or_refused(tmp_path, rng, binary,
     with pytest.raises(ChannelError, match=r"'force': no such channel \(channels: acc1; "
                        r"skipped: set 1: dataset"):
         read_uff_record(path, channels=["force"])
+
+
+@pytest.mark.parametrize("binary", [False, True])
+def test_uff_garbled_delimiters_after_a_164_do_not_swallow_a_channel(tmp_path, rng, binary):
+    path = write_uff_record(_record(rng), tmp_path / "r.uff", binary=binary)
+    data = path.read_bytes()
+    at = data.index(b"    -1\n    -1\n    58")  # the 164's closing and set 1's opening -1
+    path.write_bytes(data[:at] + b"    \xef1\n   V-1\n" + data[at + 14:])
+    with pytest.raises(InputFileError, match=r"r.uff \(set 0\): dataset 164 spans \d+ lines, "
+                       r"its format at most 6: a '-1' delimiter after it is garbled"):
+        read_uff_record(path)
 
 
 @pytest.mark.parametrize("binary", [False, True])

@@ -78,6 +78,15 @@ def _read_with_pyuff(file: Path, report: Path) -> tuple[dict[str, Any], ...]:
         if set_type not in READ_TYPES:
             sets.append({"type": set_type})
             continue
+        lines = _MAX_LINES.get(set_type)
+        if lines is not None and blocks is not None and index < len(blocks):
+            start, end = (int(v) for v in blocks[index])
+            spans = raw.count(b"\n", start, end)
+            if spans > lines:
+                raise InputFileError(
+                    report, f"dataset {set_type} spans {spans} lines, "
+                    f"its format at most {lines}: a '-1' delimiter after it is garbled, and "
+                    "the set(s) it swallowed would be lost", f"set {index}")
         try:
             content = uff.read_sets(index)
         except Exception as err:  # pyuff raises bare Exception
@@ -101,6 +110,10 @@ def _read_with_pyuff(file: Path, report: Path) -> tuple[dict[str, Any], ...]:
 # fields of a dataset 58 this package uses; pyuff leaves some out of a set it half reads
 _FIELDS_58 = ("data", "num_pts", "func_type", "abscissa_min", "abscissa_inc")
 READ_TYPES = (58, 151, 164)  # datasets read; any other is reported as skipped
+# line ends of a '-1' ... '-1' block of a fixed-size dataset (the delimiter, the number line
+# and the records: 3 for a 164, 8 for a 151), with room for a writer's extra line or two; a
+# block longer than this swallowed the sets after a garbled delimiter
+_MAX_LINES = {164: 6, 151: 12}
 
 
 def _check_fields(content: dict[str, Any], report: Path, index: int) -> None:
