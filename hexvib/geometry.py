@@ -263,6 +263,10 @@ class HexapodGeometry:
             fields["payload_mass_range"] = _limits(
                 limits["payload_mass_kg"], "payload_mass_kg", "kg"
             )
+            if fields["payload_mass_range"][0] <= 0:  # the moving mass includes the platform
+                raise HexvibInputError("payload_mass_kg: the moving mass (platform plus "
+                                       "payload) must be > 0 kg, got "
+                                       f"{fields['payload_mass_range'][0]:g}")
             for key, field_name in (("universal_joint_angle_deg", "universal_joint_limit"),
                                     ("spherical_joint_angle_deg", "spherical_joint_limit")):
                 if key in limits:

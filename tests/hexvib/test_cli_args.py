@@ -129,6 +129,8 @@ def test_memory_limit_respects_the_address_space_limit(capsys, monkeypatch):
         (lambda text: text.replace("stroke_z_mm", "# stroke_z_mm"), "missing key 'stroke_z_mm'"),
         (lambda text: text.replace("payload_mass_kg", "payload_mass"),
          "missing key 'payload_mass_kg'"),
+        (lambda text: text.replace("payload_mass_kg = [40.6", "payload_mass_kg = [0"),
+         "payload_mass_kg: the moving mass (platform plus payload) must be > 0 kg, got 0"),
     ],
 )
 def test_geometry_file_unknown_or_missing_key_is_one_line(tmp_path, capsys, edit, match):

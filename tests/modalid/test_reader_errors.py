@@ -494,6 +494,19 @@ def test_uff_garbled_delimiters_after_a_164_do_not_swallow_a_channel(tmp_path, r
 
 
 @pytest.mark.parametrize("binary", [False, True])
+def test_uff_cut_inside_the_next_sets_delimiter_is_truncated(tmp_path, rng, binary):
+    path = write_uff_record(_record(rng), tmp_path / "r.uff", binary=binary)
+    data = path.read_bytes()
+    at = data.rindex(b"    -1\n    -1\n    58") + 7  # set 1 closed; cut in set 2's "    -1"
+    path.write_bytes(data[:at + 3])
+    with pytest.raises(InputFileError, match=r"r.uff \(after set 1\): truncated: the file ends "
+                       r"in blanks without a line end"):
+        read_uff_record(path)
+    path.write_bytes(data[:at])  # cut exactly at the line end: no format can tell
+    assert read_uff_record(path).channel_names == ("force",)
+
+
+@pytest.mark.parametrize("binary", [False, True])
 def test_uff_negative_dataset_number_is_garbled(tmp_path, rng, binary):
     path = write_uff_record(_record(rng), tmp_path / "r.uff", binary=binary)
     data = path.read_bytes()

@@ -63,6 +63,12 @@ def _read_with_pyuff(file: Path, report: Path) -> tuple[dict[str, Any], ...]:
             report, "truncated: the file does not end with a closing '-1' delimiter",
             location=f"after set {n_sets - 1}",
         )
+    if raw[raw.rfind(b"\n") + 1:].isspace():  # blanks with no line end: a delimiter cut short
+        raise InputFileError(
+            report, "truncated: the file ends in blanks without a line end after its last "
+            "'-1' delimiter (cut inside the next set's opening delimiter)",
+            location=f"after set {n_sets - 1}",
+        )
     # pyuff pairs '-1' delimiters and silently drops an unpaired last one, with what follows
     blocks = getattr(uff, "_block_ind", None)
     if blocks is not None and len(blocks) and raw[int(blocks[-1][1]) + 7:].strip():
