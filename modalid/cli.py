@@ -368,6 +368,13 @@ def _cmd_frf(args: argparse.Namespace) -> int:
         for record in read_records(Path(name), **extra):
             paths.append(Path(name))
             records.append(record)
+    warned = set()
+    for path, record in zip(paths, records, strict=True):
+        if path not in warned:  # several hits of one file share its source
+            warned.add(path)
+            for index, reason in record.source.skipped if record.source else ():
+                print(f"modalid: warning: {path}: skipped set {index}: {reason}",
+                      file=sys.stderr)
     first = records[0]
     for path, record in zip(paths, records, strict=True):
         if args.df is not None and round(record.fs / args.df) < 2:

@@ -12,9 +12,16 @@ import re
 
 import numpy as np
 import pytest
+from modalid_datasets import dataset_path
 
 from modalid.cli import main
-from modalid.errors import ChannelError, InputFileError, ModalidError, UnitError
+from modalid.errors import (
+    ChannelError,
+    InputFileError,
+    ModalidError,
+    PodTableError,
+    UnitError,
+)
 from modalid.frf import FRF
 from modalid.io import (
     CsvStream,
@@ -23,6 +30,7 @@ from modalid.io import (
     read_csv_record,
     read_frf,
     read_npy_record,
+    read_podtable_csv,
     read_record,
     read_uff_frf,
     read_uff_record,
@@ -385,6 +393,71 @@ def test_npy_value_overflowing_in_si_names_channel_and_sample(tmp_path):
 
 
 # ------------------------------------------------------------------------------------------
+# CSV headers: channel lines of key=value pairs, the FRF header a closed set
+# ------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("value", ["nan", "100 mV/g", "sensitivity=100 mV/g; +Z"])
+def test_csv_channel_line_without_key_value_pairs_names_the_line(tmp_path, value):
+    path = _lab_csv(tmp_path / "r.csv", extra_header=[f"# channel acc: {value}"])
+    with pytest.raises(InputFileError, match=r"r.csv \(line 3\): channel 'acc': '[^']+' is "
+                       r"not a key=value pair"):
+        read_csv_record(path)
+
+
+def test_csv_channel_line_with_no_properties_declares_the_channel(tmp_path):
+    path = _lab_csv(tmp_path / "r.csv", extra_header=["# channel acc:"])
+    assert read_csv_record(path).channel("acc").sensitivity == 1.0
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (("# n_averages: 7", "# n_average: 7"), r"\(line 3\): unknown header key 'n_average' "
+         r"\(known: quantity, estimator, n_averages, window_decay_rate, pod_length, "
+         r"output <name>, input <name>\)"),
+        (("# window_decay_rate:", "# window_decay_rat:"),
+         r"\(line 4\): unknown header key 'window_decay_rat'"),
+        (("# output acc1:", "# otput acc1:"), r"\(line 5\): unknown header key 'otput acc1'"),
+        (("# input force:", "# channel force:"), r"\(line 6\): '# channel force:' belongs in a "
+         r"record"),
+        (("node=2", "nodes=2"), r"\(line 5\): output 'acc1': unknown keys \['nodes'\] "
+         r"\(known: quantity, node, direction\)"),
+    ],
+)
+def test_csv_frf_unknown_header_key_names_the_line(tmp_path, rng, edit, match):
+    path = write_csv_frf(_frf(rng), tmp_path / "h.csv")
+    text = path.read_text()
+    assert edit[0] in text
+    path.write_text(text.replace(edit[0], edit[1], 1))
+    with pytest.raises(InputFileError, match=r"h.csv " + match):
+        read_csv_frf(path)
+
+
+@pytest.mark.parametrize(("unit", "value"), [("1", "3.7"), ("1", "1"), ("%", "120")])
+def test_pod_table_damping_ratio_of_one_or_more_names_the_line(tmp_path, unit, value):
+    path = tmp_path / "pods.csv"
+    path.write_text(f"label,pod_length [mm],f_n [Hz],zeta [{unit}],k_t [N/m],c_t [N s/m]\n"
+                    "closed,760.2,2546,0.033,2.50e8,1031\n"
+                    f"open,968.9,2368,{value},1.05e8,366\n")
+    with pytest.raises(PodTableError, match=rf"pods.csv, line 3: zeta must be a damping ratio "
+                       rf"< 1, got {value} \(a percentage needs the column unit \[%\]\)"):
+        read_podtable_csv(path)
+    path.write_text(path.read_text().replace(f",{value},", ",3.7,").replace(f"[{unit}]", "[%]"))
+    assert read_podtable_csv(path).zeta[1] == pytest.approx(0.037, rel=1e-12)
+
+
+@pytest.mark.parametrize(("zeta", "c_t"), [("0", "726"), ("0.037", "0")])
+def test_pod_table_zeta_and_c_t_zero_only_together(tmp_path, zeta, c_t):
+    path = tmp_path / "pods.csv"
+    text = ("label,pod_length [mm],f_n [Hz],zeta [1],k_t [N/m],c_t [N s/m]\n"
+            "closed,760.2,2546,0.033,2.50e8,1031\n"
+            "semi-open,864.55,2466,{},1.46e8,{}\n")
+    path.write_text(text.format(zeta, c_t))
+    with pytest.raises(PodTableError, match=r"pods.csv, line 3: zeta .* and c_t .* contradict"):
+        read_podtable_csv(path)
+    path.write_text(text.format("0", "0"))  # an undamped row: both 0
+    assert read_podtable_csv(path).c_t[1] == 0.0
+
+# ------------------------------------------------------------------------------------------
 # UFF: nothing skipped without a word
 # ------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("binary", [False, True])
@@ -407,6 +480,30 @@ def test_uff_edited_dataset_number_is_reported_or_refused(tmp_path, rng, binary,
     with pytest.raises(ChannelError, match=r"'force': no such channel \(channels: acc1; "
                        r"skipped: set 1: dataset"):
         read_uff_record(path, channels=["force"])
+
+
+@pytest.mark.parametrize("binary", [False, True])
+def test_uff_garbled_delimiters_after_a_164_do_not_swallow_a_channel(tmp_path, rng, binary):
+    path = write_uff_record(_record(rng), tmp_path / "r.uff", binary=binary)
+    data = path.read_bytes()
+    at = data.index(b"    -1\n    -1\n    58")  # the 164's closing and set 1's opening -1
+    path.write_bytes(data[:at] + b"    \xef1\n   V-1\n" + data[at + 14:])
+    with pytest.raises(InputFileError, match=r"r.uff \(set 0\): dataset 164 spans \d+ lines, "
+                       r"its format at most 6: a '-1' delimiter after it is garbled"):
+        read_uff_record(path)
+
+
+@pytest.mark.parametrize("binary", [False, True])
+def test_uff_cut_inside_the_next_sets_delimiter_is_truncated(tmp_path, rng, binary):
+    path = write_uff_record(_record(rng), tmp_path / "r.uff", binary=binary)
+    data = path.read_bytes()
+    at = data.rindex(b"    -1\n    -1\n    58") + 7  # set 1 closed; cut in set 2's "    -1"
+    path.write_bytes(data[:at + 3])
+    with pytest.raises(InputFileError, match=r"r.uff \(after set 1\): truncated: the file ends "
+                       r"in blanks without a line end"):
+        read_uff_record(path)
+    path.write_bytes(data[:at])  # cut exactly at the line end: no format can tell
+    assert read_uff_record(path).channel_names == ("force",)
 
 
 @pytest.mark.parametrize("binary", [False, True])
@@ -606,6 +703,37 @@ def test_info_reports_skipped_sets_and_strict_refuses_them(tmp_path, rng, capsys
     assert json.loads(capsys.readouterr().out)["skipped"] == []
 
 
+
+def test_frf_warns_of_skipped_sets_one_line_each(tmp_path, rng, capsys):
+    path = _mixed_uff(tmp_path, rng)
+    assert main(["frf", str(path), "-o", str(tmp_path / "h.csv"), "--nperseg", "16"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        f"modalid: warning: {path}: skipped set 4: dataset 58 frequency response function "
+        "(function type 4): not a time response",
+        f"modalid: warning: {path}: skipped set 5: dataset 58 coherence (function type 6): "
+        "not a time response",
+    ]
+
+
+def test_identify_warns_of_skipped_sets_of_a_test_record(tmp_path, rng, capsys):
+    campaign = dataset_path("pod_campaign")
+    record = tmp_path / "pod_closed.uff"
+    frf = write_uff_frf(_frf(rng), tmp_path / "h.uff")
+    record.write_bytes((campaign / "pod_closed.uff").read_bytes() + frf.read_bytes())
+    manifest = tmp_path / "manifest.toml"
+    manifest.write_text(
+        '[campaign]\nname = "one"\n\n[defaults]\nforce = "force"\nresponse = "acc"\n'
+        'window = "rect"\nnperseg = 8192\noverlap = 0.0\n\n[[test]]\nid = "closed"\n'
+        'record = "pod_closed.uff"\npod_length_mm = 760.20\nband = [2150.0, 2950.0]\n')
+    assert main(["identify", str(manifest), "-o", str(tmp_path / "out"), "--no-report"]) == 0
+    warned = [line for line in capsys.readouterr().err.splitlines()
+              if line.startswith("modalid: warning:")]
+    assert [line.split(": skipped set ")[1][:2] for line in warned] == ["4:", "5:"]
+    assert warned[0].startswith(f"modalid: warning: test closed: {record}: skipped set 4: "
+                                "dataset 58 frequency response function (function type 4)")
+
+
 @pytest.mark.parametrize(
     ("name", "content", "match"),
     [
@@ -725,3 +853,15 @@ def test_uff_control_character_in_an_id_line(tmp_path, rng, binary):
     with pytest.raises(InputFileError, match=r"r.uff \(set 2\): control character .\\x07. in "
                        "id1"):
         read_uff_record(path)
+
+
+def test_frf_csv_comment_with_a_colon_is_not_a_header_key(tmp_path):
+    from modalid import ModalModel
+    from modalid.io.csv import read_csv_frf, write_csv_frf
+
+    model = ModalModel.from_stiffness(f_n=[100.0], zeta=[0.02], k=[1e6])
+    path = tmp_path / "frf.csv"
+    write_csv_frf(model.frf(np.linspace(50.0, 150.0, 11)), path)
+    text = path.read_text()
+    path.write_text("# exported from analyser 3: run 7\n" + text)
+    assert read_csv_frf(path).freq.size == 11
