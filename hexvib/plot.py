@@ -51,9 +51,9 @@ LOG_DECADES = 6
 
 
 def _new_figure(figsize: tuple[float, float]) -> Figure:
-    from matplotlib.figure import Figure
+    from modalid.layout import new_figure
 
-    return Figure(figsize=figsize, layout="constrained")
+    return new_figure(figsize)
 
 
 # -- natural frequency maps ------------------------------------------------------------------

@@ -36,9 +36,9 @@ MAP_DPI = 110.0
 
 
 def _figure(size: tuple[float, float]) -> Figure:
-    from matplotlib.figure import Figure
+    from modalid.layout import new_figure
 
-    return Figure(figsize=size, layout="constrained")
+    return new_figure(size)
 
 
 def plot_cutting_forces(condition: MillingCondition, *, n_harmonics: int = 10) -> Figure:
@@ -206,7 +206,9 @@ def map_figures(sweep: SpindleSweep, lobes: Sequence[Sequence[StabilityLobes]] |
                 folder: Path) -> Iterator[tuple[Path, RenderedFigure]]:
     """The figures of ``hexvib map``, all submitted to the active renderer before the first
     is yielded: ``sweep_<c>.png`` and ``lobes_<c>.png`` per configuration, and
-    ``map_<cut>_<mass>kg.png`` per cut and moving mass with two or more heights.
+    ``map_<cut>_<mass>kg.png`` per cut and moving mass with two or more heights (cuts with
+    identical amplitudes, such as up and down milling of a full-width cut, share one figure
+    titled with all their names, rendered once and written under each name).
 
     Yields
     ------
@@ -225,7 +227,15 @@ def map_figures(sweep: SpindleSweep, lobes: Sequence[Sequence[StabilityLobes]] |
     for mass in np.unique(sweep.masses):
         if np.sum(np.isclose(sweep.masses, mass)) < 2:
             continue
+        data = [_machining_map_data(safe_map, o, float(mass))
+                for o in range(len(sweep.operations))]
         for o, op in enumerate(sweep.operations):
+            # cuts with the same amplitudes (up and down milling of a full-width cut) share
+            # one figure titled with all their names: rendered once, written under each name
+            same = [sweep.operations[p] for p in range(len(data))
+                    if np.array_equal(data[p][2], data[o][2])]
+            speeds, heights, amplitude, limit, title = data[o]
             figures.append((folder / f"map_{op}_{mass:g}kg.png", renderer.submit(
-                _machining_map, *_machining_map_data(safe_map, o, float(mass)), dpi=MAP_DPI)))
+                _machining_map, speeds, heights, amplitude, limit,
+                ", ".join(same) + title[len(op):], dpi=MAP_DPI)))
     yield from figures

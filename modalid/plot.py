@@ -61,9 +61,9 @@ def _runs(freq: NDArray[np.float64], mask: NDArray[np.bool_]) -> list[tuple[floa
 
 
 def _new_figure(figsize: tuple[float, float]) -> Figure:
-    from matplotlib.figure import Figure
+    from modalid.layout import new_figure
 
-    return Figure(figsize=figsize, layout="constrained")
+    return new_figure(figsize)
 
 
 def frf_unit(quantity: FRFQuantity | str, output: Channel, input: Channel) -> str:

@@ -35,9 +35,9 @@ FIGURE_DPI = 100.0
 
 
 def _figure(size: tuple[float, float]) -> Figure:
-    from matplotlib.figure import Figure
+    from modalid.layout import new_figure
 
-    return Figure(figsize=size, layout="constrained")
+    return new_figure(size)
 
 
 def _paper_table3(study: PlatformStudy, mass: float) -> tuple[NDArray[np.float64],

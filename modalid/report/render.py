@@ -15,11 +15,18 @@ Every speed trick of the reports' figures is here and nowhere else:
 2. **Identical specifications are rendered once** (the pod-table figure appears in both
    reports): a specification is keyed by the SHA-256 of its pickled bytes.
 3. **The layout solved once** (:func:`solve_layout_once`), not in each of the two draws
-   ``savefig`` makes.
+   ``savefig`` makes. The figures' layout engine itself, :class:`modalid.layout.MarginLayout`
+   (margins measured once per figure instead of the constrained layout's passes and solver),
+   is the figures' own and applies wherever they are drawn.
 4. **Lines cut to what the pixels show** (:func:`decimate_lines`): a line with many more
    points than its axes has pixel columns keeps, in each column, its first, lowest, highest
    and last point (all of them original points, in their order), so every peak and trough is
    drawn at its exact value and the segments between columns are the original ones.
+
+5. **No minor ticks on log axes spanning many decades** (:func:`thin_log_ticks`): beyond
+   :data:`_MINOR_DECADES` decades, the eight minor ticks of each decade (each a tick object
+   with its lines and an empty label to lay out and draw) are dropped; every decade keeps its
+   labelled major tick.
 
 The figure's content (:func:`figure_content`) is taken from the Figure as the plotting
 function built it, before any of these steps; the same specification gives the same content
@@ -65,7 +72,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = ["FigureRenderer", "RenderedFigure", "active_renderer", "decimate_lines",
-           "figure_content", "solve_layout_once"]
+           "figure_content", "solve_layout_once", "thin_log_ticks"]
 
 ImageFormat = Literal["png", "svg"]
 _METADATA: Mapping[str, Mapping[str, None]] = types.MappingProxyType({
@@ -77,6 +84,7 @@ _METADATA: Mapping[str, Mapping[str, None]] = types.MappingProxyType({
 _SVG_SALT = "modalid-report"
 _POINTS_PER_COLUMN = 4  # first, lowest, highest and last point of a pixel column
 _MIN_POINTS = 2000  # lines shorter than this are drawn as they are
+_MINOR_DECADES = 3.0  # log axes spanning more decades than this get no minor ticks
 
 
 # -- pickling ----------------------------------------------------------------------------
@@ -258,6 +266,36 @@ def decimate_lines(fig: Figure, *, min_points: int = _MIN_POINTS) -> int:
     return removed
 
 
+def thin_log_ticks(fig: Figure, *, decades: float = _MINOR_DECADES) -> int:
+    """Drop the minor ticks of the logarithmic axes that span more than ``decades`` decades.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        Changed in place (the figure's content, :func:`figure_content`, is not).
+    decades : float
+        Span of the view limits above which the minor ticks go.
+
+    Returns
+    -------
+    int
+        Axes (x or y) thinned.
+    """
+    from matplotlib.ticker import NullFormatter, NullLocator
+
+    thinned = 0
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if axis.get_scale() != "log":
+                continue
+            low, high = sorted(axis.get_view_interval())
+            if low > 0 and np.log10(high / low) > decades:
+                axis.set_minor_locator(NullLocator())
+                axis.set_minor_formatter(NullFormatter())
+                thinned += 1
+    return thinned
+
+
 # -- rendering ---------------------------------------------------------------------------
 def solve_layout_once(fig: Figure) -> None:
     """Run the figure's layout engine once, keep the positions it found, drop the engine.
@@ -282,6 +320,7 @@ def _render(spec: _Spec) -> tuple[bytes, str | None]:
     content = figure_content(fig) if spec.record else None
     fig.set_dpi(spec.dpi)
     decimate_lines(fig)
+    thin_log_ticks(fig)
     solve_layout_once(fig)
     from matplotlib import rc_context
 
