@@ -23,10 +23,11 @@ Every speed trick of the reports' figures is here and nowhere else:
    and last point (all of them original points, in their order), so every peak and trough is
    drawn at its exact value and the segments between columns are the original ones.
 
-5. **No minor ticks on log axes spanning many decades** (:func:`thin_log_ticks`): beyond
-   :data:`_MINOR_DECADES` decades, the eight minor ticks of each decade (each a tick object
-   with its lines and an empty label to lay out and draw) are dropped; every decade keeps its
-   labelled major tick.
+5. **Minor ticks of log axes spanning many decades only at the decades**
+   (:func:`thin_log_ticks`): beyond :data:`_MINOR_DECADES` decades, the eight minor ticks
+   inside each decade (each a tick object with its lines and an empty label to lay out and
+   draw) are dropped; every decade keeps a tick (a labelled major one, or a minor one where
+   the major ticks skip decades).
 
 The figure's content (:func:`figure_content`) is taken from the Figure as the plotting
 function built it, before any of these steps; the same specification gives the same content
@@ -267,21 +268,21 @@ def decimate_lines(fig: Figure, *, min_points: int = _MIN_POINTS) -> int:
 
 
 def thin_log_ticks(fig: Figure, *, decades: float = _MINOR_DECADES) -> int:
-    """Drop the minor ticks of the logarithmic axes that span more than ``decades`` decades.
+    """Minor ticks only at the decades on logarithmic axes spanning more than ``decades``.
 
     Parameters
     ----------
     fig : matplotlib.figure.Figure
         Changed in place (the figure's content, :func:`figure_content`, is not).
     decades : float
-        Span of the view limits above which the minor ticks go.
+        Span of the view limits above which the minor ticks inside the decades go.
 
     Returns
     -------
     int
         Axes (x or y) thinned.
     """
-    from matplotlib.ticker import NullFormatter, NullLocator
+    from matplotlib.ticker import LogLocator, NullFormatter
 
     thinned = 0
     for ax in fig.axes:
@@ -290,7 +291,8 @@ def thin_log_ticks(fig: Figure, *, decades: float = _MINOR_DECADES) -> int:
                 continue
             low, high = sorted(axis.get_view_interval())
             if low > 0 and np.log10(high / low) > decades:
-                axis.set_minor_locator(NullLocator())
+                # a tick at every decade: enough ticks allowed that none is skipped
+                axis.set_minor_locator(LogLocator(subs=(1.0,), numticks=1000))
                 axis.set_minor_formatter(NullFormatter())
                 thinned += 1
     return thinned
