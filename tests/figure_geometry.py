@@ -47,6 +47,8 @@ def _drawn_texts(fig):
         for axis in ax._axis_map.values():
             for tick in axis.get_major_ticks() + axis.get_minor_ticks():
                 tick_labels.update({id(tick.label1), id(tick.label2)})
+            if hasattr(ax, "get_zlim"):
+                continue  # 3-D tick labels are placed while drawn: see the axes' extent
             for tick in axis._update_ticks():
                 drawn += [label for label in (tick.label1, tick.label2)
                           if label.get_visible() and label.get_text().strip()]
@@ -70,6 +72,13 @@ def layout_problems(fig, *, dpi: float = 100.0) -> list[str]:
                 or box.x1 > page.x1 + TOLERANCE_PX or box.y1 > page.y1 + TOLERANCE_PX):
             problems.append(f"text {text.get_text()!r} at {box.bounds} leaves the figure "
                             f"{page.bounds}")
+    for ax in fig.axes:
+        box = ax.get_tightbbox(renderer) if hasattr(ax, "get_zlim") else None
+        if box is not None and (box.x0 < page.x0 - TOLERANCE_PX
+                                or box.y0 < page.y0 - TOLERANCE_PX
+                                or box.x1 > page.x1 + TOLERANCE_PX
+                                or box.y1 > page.y1 + TOLERANCE_PX):
+            problems.append(f"3-D axes {ax.get_title()!r} at {box.bounds} leaves the figure")
     for a in fig.axes:
         if not a.get_visible():
             continue
