@@ -29,6 +29,10 @@ Every speed trick of the reports' figures is here and nowhere else:
    draw) are dropped; every decade keeps a tick (a labelled major one, or a minor one where
    the major ticks skip decades).
 
+6. **Colour meshes cut to the pixel columns** (:func:`decimate_meshes`): a ``pcolormesh``
+   with many more columns than pixels (a spindle-speed map: 23,837 speeds on 600 px) keeps
+   one quad per column with the largest value it covers.
+
 The figure's content (:func:`figure_content`) is taken from the Figure as the plotting
 function built it, before any of these steps; the same specification gives the same content
 in either path.
@@ -73,7 +77,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = ["FigureRenderer", "RenderedFigure", "active_renderer", "decimate_lines",
-           "figure_content", "solve_layout_once", "thin_log_ticks"]
+           "decimate_meshes", "figure_content", "solve_layout_once", "thin_log_ticks"]
 
 ImageFormat = Literal["png", "svg"]
 _METADATA: Mapping[str, Mapping[str, None]] = types.MappingProxyType({
@@ -138,7 +142,10 @@ def _axes_content(ax: Axes) -> list[Any]:
     for collection in ax.collections:
         items.append(("collection", type(collection).__name__, collection.get_label(),
                       _array_text(collection.get_offsets()),
-                      [_array_text(p.vertices) for p in collection.get_paths()],
+                      # a mesh's quads by their vertex grid (one array, not a path each)
+                      [_array_text(collection.get_coordinates())]
+                      if hasattr(collection, "get_coordinates")
+                      else [_array_text(p.vertices) for p in collection.get_paths()],
                       None if collection.get_array() is None
                       else _array_text(collection.get_array()),
                       _array_text(collection.get_facecolor()),
@@ -298,6 +305,72 @@ def thin_log_ticks(fig: Figure, *, decades: float = _MINOR_DECADES) -> int:
     return thinned
 
 
+def _mesh_columns(mesh: Any, n_columns: int, transform: Any) -> tuple[NDArray[np.float64],
+                                                                      Any] | None:
+    """Coordinates and values of a rectilinear flat-shaded mesh with its quads merged by
+    pixel column (each merged quad keeps the largest value of the quads it covers), or None
+    where the mesh is not such a mesh or has no more quads than columns to spare."""
+    coordinates = np.asarray(mesh.get_coordinates(), dtype=float)
+    values = mesh.get_array()
+    if values is None or coordinates.ndim != 3 or values.ndim != 2 \
+            or values.shape != (coordinates.shape[0] - 1, coordinates.shape[1] - 1):
+        return None
+    x = coordinates[0, :, 0]
+    t = transform.transform(x)
+    if (values.shape[1] < _POINTS_PER_COLUMN * n_columns
+            or not np.array_equal(coordinates[:, :, 0], np.broadcast_to(x, coordinates.shape[:2]))
+            or not np.all(np.isfinite(t)) or not np.all(np.diff(t) > 0)):
+        return None
+    column = np.minimum(np.floor((t[:-1] - t[0]) / (t[-1] - t[0]) * n_columns),
+                        n_columns - 1)
+    starts = np.flatnonzero(np.r_[True, column[1:] != column[:-1]])
+    edges = np.r_[starts, x.size - 1]
+    mask = np.ma.getmaskarray(values)
+    filled = np.where(mask, -np.inf, np.ma.getdata(values).astype(float))
+    largest = np.maximum.reduceat(filled, starts, axis=1)
+    empty = np.add.reduceat(~mask, starts, axis=1) == 0
+    return coordinates[:, edges], np.ma.masked_array(largest, mask=empty)
+
+
+def decimate_meshes(fig: Figure) -> int:
+    """Merge the quads of colour meshes with many more columns than their axes has pixels.
+
+    A flat-shaded rectilinear ``pcolormesh`` of a 2-D axes with at least four quads per
+    pixel column keeps one quad per column, spanning the original quads' edges, with the
+    largest of their values (masked where all of them are): a resonance narrower than a
+    pixel keeps its colour, as a decimated line keeps its peaks.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        Changed in place.
+
+    Returns
+    -------
+    int
+        Quads removed.
+    """
+    from matplotlib.collections import QuadMesh
+
+    removed = 0
+    for ax in fig.axes:
+        if hasattr(ax, "get_zlim"):
+            continue
+        for mesh in ax.collections:
+            if not isinstance(mesh, QuadMesh):
+                continue
+            merged = _mesh_columns(mesh, _column_count(ax), ax.xaxis.get_transform())
+            if merged is None:
+                continue
+            coordinates, values = merged
+            removed += mesh.get_array().size - values.size
+            # the mesh's vertices have no public setter; the array is set after them so
+            # that its shape check sees the merged grid
+            mesh._coordinates = coordinates
+            mesh.set_array(values)
+    return removed
+
+
 # -- rendering ---------------------------------------------------------------------------
 def solve_layout_once(fig: Figure) -> None:
     """Run the figure's layout engine once, keep the positions it found, drop the engine.
@@ -322,6 +395,7 @@ def _render(spec: _Spec) -> tuple[bytes, str | None]:
     content = figure_content(fig) if spec.record else None
     fig.set_dpi(spec.dpi)
     decimate_lines(fig)
+    decimate_meshes(fig)
     thin_log_ticks(fig)
     solve_layout_once(fig)
     from matplotlib import rc_context

@@ -336,6 +336,41 @@ def test_decimation_keeps_every_pixel_columns_extremes_and_gaps():
             assert np.min(y[pick & kept]) == np.min(y[pick])
 
 
+def test_mesh_decimation_keeps_each_pixel_columns_largest_value_and_edges():
+    """A 3 x 24,000 quad mesh on 400 px: one quad per pixel column, spanning original edges,
+    holding the largest value it covers (a one-quad resonance keeps its value), masked only
+    where every quad it covers is masked."""
+    from matplotlib.figure import Figure
+
+    from modalid.report.render import decimate_meshes
+
+    rng = np.random.default_rng(5)
+    x = np.linspace(0.0, 20000.0, 24_001)  # quad edges
+    y = np.array([0.70, 0.80, 0.85, 0.93])
+    values = rng.uniform(1.0, 2.0, (3, x.size - 1))
+    values[1, 7_777] = 500.0
+    values = np.ma.masked_array(values, mask=np.zeros(values.shape, dtype=bool))
+    values[2, 12_000:12_400] = np.ma.masked  # 400 quads: at least one whole column
+    fig = Figure(figsize=(4.0, 3.0), dpi=100)
+    ax = fig.add_subplot()
+    mesh = ax.pcolormesh(x, y, values)
+    small = ax.pcolormesh(x[:50], y, values[:, :49])  # few quads: left alone
+    removed = decimate_meshes(fig)
+    coordinates, merged = mesh.get_coordinates(), mesh.get_array()
+    edges = coordinates[0, :, 0]
+    assert removed == values.size - merged.size and merged.shape[1] <= 400
+    assert np.isin(edges, x).all() and edges[0] == x[0] and edges[-1] == x[-1]
+    np.testing.assert_array_equal(coordinates[:, 0, 1], y)
+    assert merged.max() == 500.0
+    for k in range(merged.shape[1]):
+        covered = values[:, np.searchsorted(x, edges[k]):np.searchsorted(x, edges[k + 1])]
+        np.testing.assert_array_equal(np.ma.getmaskarray(merged[:, k]),
+                                      np.ma.getmaskarray(covered).all(axis=1))
+        np.testing.assert_array_equal(merged[:, k].filled(0.0),
+                                      covered.max(axis=1).filled(0.0))
+    assert small.get_array().shape == (3, 49)
+
+
 def test_rendered_figure_refuses_other_save_settings():
     from modalid.report.render import FigureRenderer
 
