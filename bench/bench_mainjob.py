@@ -12,7 +12,8 @@ campaign and the default map:
     as a subprocess (``hexvib run --output <tmp>``).
 ``hexvib map``
     the computation (sweep, resonance table, chatter, safe map: ``hexvib map --json``
-    in this process, nothing written), its 20 figures serial and in workers, and the
+    in this process, nothing written), its 20 figure files (16 distinct figures: cuts with
+    identical amplitudes share one) serial and in workers, and the
     whole command as a subprocess (``hexvib map --output <tmp>``).
 
 The target ratio is whole command / computation alone (identification + platform study for
