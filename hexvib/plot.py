@@ -51,7 +51,7 @@ LOG_DECADES = 6
 
 
 def _new_figure(figsize: tuple[float, float]) -> Figure:
-    from modalid.layout import new_figure
+    from modalid.plot_layout import new_figure
 
     return new_figure(figsize)
 

@@ -61,7 +61,7 @@ def _runs(freq: NDArray[np.float64], mask: NDArray[np.bool_]) -> list[tuple[floa
 
 
 def _new_figure(figsize: tuple[float, float]) -> Figure:
-    from modalid.layout import new_figure
+    from modalid.plot_layout import new_figure
 
     return new_figure(figsize)
 

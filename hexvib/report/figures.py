@@ -35,7 +35,7 @@ FIGURE_DPI = 100.0
 
 
 def _figure(size: tuple[float, float]) -> Figure:
-    from modalid.layout import new_figure
+    from modalid.plot_layout import new_figure
 
     return new_figure(size)
 

@@ -15,7 +15,7 @@ Every speed trick of the reports' figures is here and nowhere else:
 2. **Identical specifications are rendered once** (the pod-table figure appears in both
    reports): a specification is keyed by the SHA-256 of its pickled bytes.
 3. **The layout solved once** (:func:`solve_layout_once`), not in each of the two draws
-   ``savefig`` makes. The figures' layout engine itself, :class:`modalid.layout.MarginLayout`
+   ``savefig`` makes. The figures' layout engine itself, :class:`modalid.plot_layout.MarginLayout`
    (margins measured once per figure instead of the constrained layout's passes and solver),
    is the figures' own and applies wherever they are drawn.
 4. **Lines cut to what the pixels show** (:func:`decimate_lines`): a line with many more

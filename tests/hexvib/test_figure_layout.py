@@ -14,7 +14,7 @@ from figure_geometry import layout_problems
 
 from hexvib.plot_milling import map_figures, one_configuration, plot_spindle_sweep
 from hexvib.report.figures import platform_figures
-from modalid.layout import MarginLayout
+from modalid.plot_layout import MarginLayout
 from modalid.report.render import FigureRenderer, figure_content
 
 _FAST_CHECKED = ("xy", "mode-0", "ranges", "sweep")

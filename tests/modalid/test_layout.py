@@ -1,4 +1,4 @@
-"""modalid.layout: the measured-margin layout keeps every text inside the figure and no axes
+"""modalid.plot_layout: the measured-margin layout keeps every text inside the figure and no axes
 over another cell's labels, as the constrained layout it replaces did.
 
 Known truth: the geometry of the drawn figure (window extents of every drawn text, axes
@@ -13,7 +13,7 @@ import pytest
 from figure_geometry import layout_problems
 
 from modalid import plot
-from modalid.layout import MarginLayout, new_figure
+from modalid.plot_layout import MarginLayout, new_figure
 from modalid.podtable import PodTable
 from modalid.records import Channel, Record
 from modalid.report.render import figure_content, thin_log_ticks
