@@ -18,7 +18,7 @@ import io
 import json
 import sys
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,7 @@ from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import PlatformInertia
 from hexvib.modal import STATUS_CODES, ModeLabel, modal_analysis
 from hexvib.model import DOFS, PlatformModel
+from hexvib.pods import PodTables
 from hexvib.pose import Pose
 from hexvib.response import harmonic_response, response_to_load
 from hexvib.sweep import sweep_workspace
@@ -90,6 +91,9 @@ def add_model_arguments(parser: argparse.ArgumentParser, *, single_pose: bool = 
         parser.add_argument("--mass", type=MASS_KG, required=True, metavar="KG",
                             help="moving mass, platform plus payload [kg], within the "
                                  "geometry's payload range (paper: 40.6-90.6 kg)")
+        parser.add_argument("--pod-tables", type=Path, metavar="FILE",
+                            help="per-pod table CSV: the pod table CSV with a 'pod' column "
+                                 "(1-6), one table per pod (hexvib.pods); not with --pods")
         parser.add_argument("--allow-near-singular", action="store_true",
                             help="accept a pose whose pod-length error gain exceeds the "
                                  "singularity margin (docs/hexvib_singularity.md); default: "
@@ -140,6 +144,7 @@ class ModelInputs:
     inertia_of: Callable[[float], PlatformInertia]
     inertia_text: str
     files: tuple[Path, ...]
+    pod_tables: Path | None = None
 
 
 def model_inputs(args: argparse.Namespace) -> ModelInputs:
@@ -212,7 +217,15 @@ def _single_model(args: argparse.Namespace) -> tuple[PlatformModel, ModelInputs]
     inputs = model_inputs(args)
     check_mass(args.mass, inputs.geometry)
     pose = Pose.from_mm_deg(*args.pose)
-    model = PlatformModel.at_pose(inputs.geometry, pose, inputs.pods[0],
+    pods: PodTable | PodTables = inputs.pods[0]
+    if args.pod_tables is not None:
+        if args.pods is not None:
+            raise HexvibInputError("give --pods (one table for every pod) or --pod-tables "
+                                   "(one per pod), not both")
+        pods = PodTables.read_csv(args.pod_tables)
+        inputs = replace(inputs, files=(*inputs.files, args.pod_tables),
+                         pod_tables=args.pod_tables)
+    model = PlatformModel.at_pose(inputs.geometry, pose, pods,
                                   inputs.inertia_of(args.mass), mass_form=args.mass_form,
                                   extrapolate=args.extrapolate,
                                   allow_near_singular=args.allow_near_singular)
@@ -230,6 +243,7 @@ def _model_summary(model: PlatformModel, inputs: ModelInputs) -> dict[str, Any]:
         "mass_form": model.mass_form,
         "geometry": inputs.geometry.name,
         "pods": dict(inputs.pods[0].provenance).get("path", "paper Table 1"),
+        **({"pod_tables": str(inputs.pod_tables)} if inputs.pod_tables else {}),
         "pod_lengths": (model.pod_lengths / _MM).round(6).tolist(),
     }
 

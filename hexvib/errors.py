@@ -7,9 +7,11 @@ import numpy as np
 __all__ = [
     "HexvibError",
     "HexvibInputError",
+    "LossFactorError",
     "MillingInputError",
     "ModeMatchError",
     "NearSingularPoseError",
+    "PodTablesError",
     "SingularPoseError",
     "UpdateConvergenceError",
     "WorkspaceError",
@@ -93,3 +95,11 @@ class UpdateConvergenceError(HexvibError, RuntimeError):
     def __init__(self, message: str, *, last: dict[str, float] | None = None):
         self.last = dict(last or {})
         super().__init__(message)
+
+
+class PodTablesError(HexvibError, ValueError):
+    """Per-pod tables are asked for but not six pods' worth are given (names the file)."""
+
+
+class LossFactorError(HexvibError, ValueError):
+    """A hysteretic loss factor outside ``[0, 1]`` (names the file or option and the value)."""

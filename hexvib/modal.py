@@ -40,6 +40,7 @@ from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import MassForm, PlatformInertia
 from hexvib.kinematics import NEAR_SINGULAR_GAIN, SINGULAR_CONDITION, length_scale
 from hexvib.model import DOFS, PlatformModel
+from hexvib.pods import PodTables
 from hexvib.pose import Pose
 from modalid.podtable import PodTable
 
@@ -307,7 +308,7 @@ def _inverse_sqrt(matrix: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDA
 def modal_sweep(
     geometry: HexapodGeometry,
     pose: Pose,
-    pods: PodTable,
+    pods: PodTable | PodTables,
     inertia: PlatformInertia,
     *,
     mass_form: MassForm = "paper",

@@ -5,7 +5,8 @@
 [rad] of the ``{P}`` origin (platform geometric centre), components in ``{W}``. The pods are
 axial spring-dampers: ``K_V = J^-T K_T J^-1`` and ``C_V = J^-T C_T J^-1`` with ``K_T``, ``C_T``
 diagonal, each pod's entries taken from a :class:`~modalid.podtable.PodTable` at that pod's
-own length. ``M_V`` comes from :class:`~hexvib.inertia.PlatformInertia` (``form`` there).
+own length (one table shared by the six pods, or six: :class:`hexvib.pods.PodTables`).
+``M_V`` comes from :class:`~hexvib.inertia.PlatformInertia` (``form`` there).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from numpy.typing import NDArray
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import MassForm, PlatformInertia
 from hexvib.kinematics import NEAR_SINGULAR_GAIN, SINGULAR_CONDITION, inverse_kinematics
+from hexvib.pods import PodTables
 from hexvib.pose import Pose
 from modalid.podtable import PodTable
 
@@ -87,7 +89,7 @@ class PlatformModel:
         cls,
         geometry: HexapodGeometry,
         pose: Pose,
-        pods: PodTable,
+        pods: PodTable | PodTables,
         inertia: PlatformInertia,
         *,
         mass_form: MassForm = "paper",
@@ -103,8 +105,9 @@ class PlatformModel:
             Joints and pod-length range.
         pose : Pose
             One pose or a batch.
-        pods : PodTable
-            ``K_T(L)``, ``C_T(L)``; evaluated at each pod's own length.
+        pods : PodTable or PodTables
+            ``K_T(L)``, ``C_T(L)``, shared by the six pods or one table per pod
+            (:mod:`hexvib.pods`); evaluated at each pod's own length.
         inertia : PlatformInertia
             Moving mass and inertia.
         mass_form : {"rigid_body", "paper"}

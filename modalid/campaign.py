@@ -28,7 +28,7 @@ from modalid.records import Record
 from modalid.spectral import ForceExponentialWindow
 from modalid.stiffness import PodStiffness, pod_stiffness
 
-__all__ = ["CampaignResult", "TestResult", "run_campaign", "run_test"]
+__all__ = ["CampaignResult", "TestResult", "pod_tables_by_pod", "run_campaign", "run_test"]
 
 logger = logging.getLogger(__name__)
 
@@ -283,6 +283,24 @@ def _pod_table(tests: tuple[TestResult, ...], manifest: Manifest) -> PodTable:
         [_merge(rows) for rows in groups.values()],
         provenance={"campaign": manifest.name, "manifest": str(manifest.path), "files": files},
     )
+
+
+def pod_tables_by_pod(result: CampaignResult) -> dict[int, PodTable]:
+    """One pod table per pod, from the successful tests that name their pod (``pod = 1..6``).
+
+    Each table is built as the campaign's shared one (:func:`run_campaign`), from that pod's
+    tests only. Tests that name no pod are in no table; whether six pods are covered is the
+    caller's check (``hexvib.pods.PodTables.from_campaign``).
+
+    Raises
+    ------
+    PodTableError
+        Repeated tests of one pod at one length that conflict.
+    """
+    pods = sorted({int(t.spec.settings["pod"]) for t in result.tests if t.ok
+                   and "pod" in t.spec.settings})
+    return {pod: _pod_table(tuple(t for t in result.tests if t.spec.settings.get("pod") == pod),
+                            result.manifest) for pod in pods}
 
 
 def run_campaign(manifest: Manifest, *, progress: Progress | None = None) -> CampaignResult:

@@ -17,11 +17,13 @@ A manifest is a TOML file::
     method = "sdof"                  # sdof | circle | halfpower | peak | lscf
     survey_band = [500.0, 6400.0]    # optional: every mode in this band by pLSCF, with its
                                      # stabilization chart (reported, not used for K_T)
+    damping = "viscous"              # optional: platform damping model, viscous | hysteretic
 
     [[test]]
     id = "closed"
     record = "pod_closed.uff"        # relative to the manifest's folder
     pod_length_mm = 760.2            # or pod_length = 0.7602 (metres)
+    pod = 1                          # optional: which of the six pods (per-pod tables)
 
 Paths are resolved against the manifest's folder.
 
@@ -40,9 +42,13 @@ list of known ones):
   ``overlap`` (finite, ``0 <= overlap < 1``); ``method`` (``sdof`` | ``circle`` |
   ``halfpower`` | ``peak`` | ``lscf`` | ``plscf``); ``exp_decay`` (decay rate of the
   ``force-exponential`` window [1/s], finite >= 0, only with that window).
+* ``[defaults]`` only: ``damping`` (``viscous`` | ``hysteretic``), the platform damping model
+  the pod tests are read with (:attr:`Manifest.damping`; ``hexvib.damping``), default
+  ``viscous``.
 * a test: ``id`` (letters, digits, ``_ - .``; names the test's output files; default
   ``test<n>``), ``record`` (file name, text), ``pod_length_mm`` [mm] or ``pod_length`` [m]
-  (finite > 0, not both), ``label`` (text), and any setting. ``force``, ``response`` and
+  (finite > 0, not both), ``label`` (text), ``pod`` (integer 1-6: the pod tested, for
+  per-pod tables; kept in the test's settings), and any setting. ``force``, ``response`` and
   ``band`` must be given, in the test or in ``[defaults]``.
 
 Which errors stop what:
@@ -156,7 +162,10 @@ _SETTINGS: dict[str, Callable[[Any], Any]] = {
     "exp_decay": _non_negative,
     "survey_band": _band,
 }
-_TEST_KEYS = ("id", "record", "pod_length", "pod_length_mm", "label", *_SETTINGS)
+_TEST_KEYS = ("id", "record", "pod_length", "pod_length_mm", "label", "pod", *_SETTINGS)
+_PLATFORM_DEFAULTS: dict[str, Callable[[Any], Any]] = {
+    "damping": _choice("viscous", "hysteretic"),
+}
 _CAMPAIGN_KEYS = ("name", "description")
 _TOP_KEYS = ("campaign", "defaults", "test")
 _REQUIRED = ("force", "response", "band")
@@ -207,12 +216,13 @@ class TestSpec:
 
 @dataclass(frozen=True, slots=True)
 class Manifest:
-    """A parsed campaign manifest."""
+    """A parsed campaign manifest (``damping``: the ``[defaults]`` platform damping model)."""
 
     path: Path
     name: str
     description: str
     tests: tuple[TestSpec, ...]
+    damping: str = "viscous"
 
 
 def _table(data: Mapping[str, Any], key: str, path: Path) -> dict[str, Any]:
@@ -274,6 +284,11 @@ def _test(raw: dict[str, Any], test_id: str, defaults: Mapping[str, Any], folder
                 settings["label"] = _text(raw["label"])
             except _InvalidValueError as err:
                 raise ManifestError(f"{where}: label {err}") from None
+        if "pod" in raw:
+            pod = raw["pod"]
+            if isinstance(pod, bool) or not isinstance(pod, int) or not 1 <= pod <= 6:
+                raise ManifestError(f"{where}: pod must be an integer 1-6, got {pod!r}")
+            settings["pod"] = pod
         missing = [key for key in _REQUIRED if key not in settings]
         if missing:
             raise ManifestError(f"{where}: {', '.join(repr(k) for k in missing)} not given "
@@ -333,11 +348,18 @@ def read_manifest(path: str | Path) -> Manifest:
     if not isinstance(description, str):
         raise ManifestError(f"{path}: [campaign] description must be text, got {description!r}")
     raw_defaults = _table(data, "defaults", path)
-    unknown = [key for key in raw_defaults if key not in _SETTINGS]
+    unknown = [key for key in raw_defaults if key not in _SETTINGS
+               and key not in _PLATFORM_DEFAULTS]
     if unknown:
         raise ManifestError(f"{path}: unknown key(s) {', '.join(unknown)} in [defaults] "
-                            f"(known: {_known(_SETTINGS)})")
+                            f"(known: {_known((*_SETTINGS, *_PLATFORM_DEFAULTS))})")
     defaults = _settings(raw_defaults, f"{path}: [defaults]")
+    damping = "viscous"
+    if "damping" in raw_defaults:
+        try:
+            damping = _PLATFORM_DEFAULTS["damping"](raw_defaults["damping"])
+        except _InvalidValueError as err:
+            raise ManifestError(f"{path}: [defaults] damping {err}") from None
     tests_raw = data.get("test", [])
     if not isinstance(tests_raw, list) or not tests_raw:
         raise ManifestError(f"{path}: no [[test]] entries")
@@ -362,4 +384,5 @@ def read_manifest(path: str | Path) -> Manifest:
         name=name,
         description=description,
         tests=tuple(tests),
+        damping=damping,
     )

@@ -22,6 +22,9 @@ Format (the bundled ``datasets/paper_table1.csv`` is an example)::
   (a unit slip in one row would reorder the table, so it is never done silently). Rows
   repeated at one length are merged or refused by :meth:`~modalid.podtable.PodTable.from_rows`
   (inverse-variance means when they agree; an error naming the length otherwise).
+* Per-pod tables (:func:`read_pod_tables_csv`): one more column ``pod`` (no unit, an integer
+  >= 1) says which pod a row belongs to; each pod's rows form its own table, under the rules
+  above. :func:`read_podtable_csv` refuses a file with a ``pod`` column.
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ from modalid.podtable import Interpolation, PodTable
 from modalid.records import sha256_of
 from modalid.units import Quantity, parse_unit
 
-__all__ = ["read_podtable_csv", "write_podtable_csv"]
+__all__ = ["read_pod_tables_csv", "read_podtable_csv", "write_podtable_csv"]
 
 _HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\[(.*)\])?\s*$")
 
@@ -117,14 +120,14 @@ def _parse_header(fields: list[str], path: Path, line: int) -> list[tuple[str, f
             raise PodTableError(f"{path}, line {line}: cannot read column header {field!r} "
                                 "(write it as 'name [unit]')")
         name, unit = match.group(1).lower(), match.group(2)
-        if name == "label":
+        if name in ("label", "pod"):
             if unit:
-                raise PodTableError(f"{path}, line {line}: column label takes no unit")
+                raise PodTableError(f"{path}, line {line}: column {name} takes no unit")
             columns.append((name, 1.0))
             continue
         if name not in _VALUE_COLUMNS + _STD_COLUMNS:
             raise PodTableError(
-                f"{path}, line {line}: unknown column '{name}' (known: label, "
+                f"{path}, line {line}: unknown column '{name}' (known: label, pod, "
                 f"{', '.join(_VALUE_COLUMNS + _STD_COLUMNS)})"
             )
         if unit is None:
@@ -177,11 +180,51 @@ def read_podtable_csv(
     >>> table.pod_length.tolist(), table.labels
     ([0.7602, 0.86455, 0.9689], ('closed', 'semi-open', 'open'))
     """
+    file, rows, comments = _read_rows(path)
+    if "pod" in rows[0]:
+        raise PodTableError(f"{file}: has a pod column, so it holds per-pod tables: read it as "
+                            "per-pod tables (read_pod_tables_csv, --pod-tables)")
+    provenance = {"path": str(file), "sha256": sha256_of(file), "comments": comments}
+    try:
+        return PodTable.from_rows(rows, interpolation=interpolation, provenance=provenance)
+    except PodTableError as err:
+        raise PodTableError(f"{file}: {err}") from err
+
+
+def read_pod_tables_csv(
+    path: str | Path, *, interpolation: Interpolation = "compliance"
+) -> dict[int, PodTable]:
+    """Read a per-pod table CSV (a ``pod`` column, module docstring): pod number -> table.
+
+    Raises
+    ------
+    InputFileError, PodTableError
+        As :func:`read_podtable_csv`; also a file without a ``pod`` column.
+    """
+    file, rows, comments = _read_rows(path)
+    if "pod" not in rows[0]:
+        raise PodTableError(f"{file}: no pod column, so one table for every pod: read it with "
+                            "read_podtable_csv (--pods)")
+    provenance = {"path": str(file), "sha256": sha256_of(file), "comments": comments}
+    tables = {}
+    for pod in sorted({row["pod"] for row in rows}):
+        try:
+            tables[pod] = PodTable.from_rows(
+                [{k: v for k, v in row.items() if k != "pod"}
+                 for row in rows if row["pod"] == pod],
+                interpolation=interpolation, provenance={**provenance, "pod": pod})
+        except PodTableError as err:
+            raise PodTableError(f"{file}: pod {pod}: {err}") from err
+    return tables
+
+
+def _read_rows(path: str | Path) -> tuple[Path, list[dict[str, Any]], list[str]]:
+    """The file, its data rows in SI units and its comment lines."""
     file = require_file(path)
     comments: list[str] = []
     columns: list[tuple[str, float]] | None = None
     rows: list[dict[str, Any]] = []
-    lines: list[int] = []
+    last: dict[int | None, tuple[dict[str, Any], int]] = {}  # pod -> its last row and line
     for number, fields in _numbered_rows(file):
         if fields[0].lstrip().startswith("#"):
             comments.append(",".join(fields).lstrip()[1:].strip())
@@ -194,22 +237,21 @@ def read_podtable_csv(
                 f"{file}, line {number}: {len(fields)} fields, the header has {len(columns)}"
             )
         row = _parse_row(columns, fields, file, number)
-        if rows and row["pod_length"] < rows[-1]["pod_length"]:
-            warnings.warn(
-                f"{file}, line {number}: pod length {row['pod_length'] * 1e3:g} mm is below "
-                f"{rows[-1]['pod_length'] * 1e3:g} mm of line {lines[-1]}: rows sorted by pod "
-                "length (check the row for a unit slip)", PodTableOrderWarning, stacklevel=2)
+        if row.get("pod") in last:
+            before, line = last[row.get("pod")]
+            if row["pod_length"] < before["pod_length"]:
+                warnings.warn(
+                    f"{file}, line {number}: pod length {row['pod_length'] * 1e3:g} mm is "
+                    f"below {before['pod_length'] * 1e3:g} mm of line {line}: rows sorted by "
+                    "pod length (check the row for a unit slip)", PodTableOrderWarning,
+                    stacklevel=3)
+        last[row.get("pod")] = (row, number)
         rows.append(row)
-        lines.append(number)
     if columns is None:
         raise PodTableError(f"{file}: no header line")
     if not rows:
         raise PodTableError(f"{file}: no data rows")
-    provenance = {"path": str(file), "sha256": sha256_of(file), "comments": comments}
-    try:
-        return PodTable.from_rows(rows, interpolation=interpolation, provenance=provenance)
-    except PodTableError as err:
-        raise PodTableError(f"{file}: {err}") from err
+    return file, rows, comments
 
 
 # value columns that must be > 0, and those that must be >= 0
@@ -226,6 +268,12 @@ def _parse_row(
         value = raw.strip()
         if name == "label":
             row["label"] = value
+            continue
+        if name == "pod":
+            if not value.isdigit() or int(value) < 1:
+                raise PodTableError(f"{file}, line {number}: pod must be an integer >= 1, "
+                                    f"got {value!r}")
+            row["pod"] = int(value)
             continue
         if not value:
             raise PodTableError(f"{file}, line {number}: empty value in column {name}")
