@@ -19,7 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from hexvib.errors import MillingInputError
+from hexvib._cli_damping import add_damping_arguments, damping_options, other_damping
+from hexvib.errors import HexvibError, MillingInputError
 from hexvib.machining import (
     DOF_UNITS,
     PAPER_CONFIGURATIONS,
@@ -68,6 +69,7 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-chatter", action="store_true",
                         help="skip the chatter stability lobes")
     add_model_arguments(parser, single_pose=False)
+    add_damping_arguments(parser)
 
 
 def _operation_condition(operation: str, direction: str) -> MillingCondition:
@@ -126,7 +128,8 @@ def _dynamics(args: argparse.Namespace, configurations: list[TableConfiguration]
             model = PlatformModel.at_pose(inputs.geometry, configuration.pose, inputs.pods[0],
                                           inputs.inertia_of(configuration.mass),
                                           mass_form=args.mass_form,
-                                          extrapolate=args.extrapolate)
+                                          extrapolate=args.extrapolate,
+                                          **damping_options(args))
         except (WorkspaceError, ExtrapolationError) as err:
             if skipped is None:
                 raise
@@ -141,6 +144,23 @@ def _dynamics(args: argparse.Namespace, configurations: list[TableConfiguration]
 
 
 # -- tables ------------------------------------------------------------------------------
+def _other_damping_peaks(args: argparse.Namespace, condition: MillingCondition
+                         ) -> dict[str, Any]:
+    """Largest amplitude per DOF under the other damping model (hexvib.damping)."""
+    other = other_damping(args)
+    try:
+        dynamics, _ = _dynamics(other, _configurations(args))
+    except HexvibError as err:
+        return {"damping": other.damping, "not_computed": str(err)}
+    sweep = sweep_spindle_speed(dynamics, condition, tuple(args.rpm))
+    worst = np.argmax(sweep.amplitude[0, 0], axis=-1)
+    return {"damping": other.damping,
+            "damping_ratios": sweep.damping_ratios[0].tolist(),
+            "max_amplitude": {name: {"amplitude": float(sweep.amplitude[0, 0, d, worst[d]]),
+                                     "spindle_speed": float(sweep.spindle_speed_rpm[worst[d]])}
+                              for d, name in enumerate(DOFS)}}
+
+
 def _sweep_csv(sweep: SpindleSweep, config: int, op: int,
                chatter: np.ndarray | None) -> str:
     buffer = io.StringIO()
@@ -201,6 +221,7 @@ def _run_milling(args: argparse.Namespace) -> int:
         chatter, lobes = chatter_limits(dynamics, condition, sweep.spindle_speed_rpm)
         critical = lobes[0][0].critical_depth
     worst = np.argmax(sweep.amplitude[0, 0], axis=-1)
+    other = _other_damping_peaks(args, condition)
     report: dict[str, Any] = {
         "configuration": sweep.configurations[0],
         "height": float(sweep.heights[0]),
@@ -220,6 +241,8 @@ def _run_milling(args: argparse.Namespace) -> int:
         "resonances": _resonance_rows(table, 0, 0.05),
         "chatter_critical_depth": critical,
         "axial_depth": condition.axial_depth,
+        "damping": args.damping,
+        "other_damping": other,
         "units": {**_UNITS, "natural_frequencies": "Hz", "damping_ratios": "1",
                   "cutting_coefficients": "N/m^2"},
     }
@@ -250,6 +273,11 @@ def _run_milling(args: argparse.Namespace) -> int:
         peak = report["max_amplitude"][name]
         _write(f"{name:>8}: max amplitude {peak['amplitude']:.4g} {DOF_UNITS[d]} at "
                f"{peak['spindle_speed']:.1f} rpm")
+    _write(f"{args.damping} damping; {other['damping']} damping would give: " + (
+        "; ".join(f"{name} {peak['amplitude']:.4g} {DOF_UNITS[d]} at "
+                  f"{peak['spindle_speed']:.1f} rpm"
+                  for d, (name, peak) in enumerate(other["max_amplitude"].items()))
+        if "max_amplitude" in other else other["not_computed"]))
     _write(f"{len(report['resonances'])} resonances k f = f_n (excited DOFs >= 5 % of the "
            "DOF's largest modal peak)")
     if critical is not None:

@@ -26,6 +26,7 @@ import numpy as np
 from modalid_datasets import dataset_path
 
 from hexvib import __version__
+from hexvib._cli_damping import add_damping_arguments, damping_options
 from hexvib._cli_milling import add_milling_parsers
 from hexvib._cli_update import register_update
 from hexvib.errors import HexvibError, HexvibInputError
@@ -228,7 +229,8 @@ def _single_model(args: argparse.Namespace) -> tuple[PlatformModel, ModelInputs]
     model = PlatformModel.at_pose(inputs.geometry, pose, pods,
                                   inputs.inertia_of(args.mass), mass_form=args.mass_form,
                                   extrapolate=args.extrapolate,
-                                  allow_near_singular=args.allow_near_singular)
+                                  allow_near_singular=args.allow_near_singular,
+                                  **damping_options(args))
     return model, inputs
 
 
@@ -244,6 +246,7 @@ def _model_summary(model: PlatformModel, inputs: ModelInputs) -> dict[str, Any]:
         "geometry": inputs.geometry.name,
         "pods": dict(inputs.pods[0].provenance).get("path", "paper Table 1"),
         **({"pod_tables": str(inputs.pod_tables)} if inputs.pod_tables else {}),
+        "damping": model.damping_model,
         "pod_lengths": (model.pod_lengths / _MM).round(6).tolist(),
     }
 
@@ -271,7 +274,7 @@ def _run_modes(args: argparse.Namespace) -> int:
         print(json.dumps(report, indent=2))
         return 0
     print(f"pose {model.pose.describe()}; mass {model.inertia.mass:g} kg ({inputs.inertia_text}); "
-          f"M_V form {model.mass_form}")
+          f"M_V form {model.mass_form}; {model.damping_model} damping")
     print("pod lengths [mm]: " + " ".join(f"{v / _MM:.2f}" for v in model.pod_lengths))
     print(f"{'mode':>4} {'f_n [Hz]':>10} {'zeta':>9} {'label':>10}  dominant energy share")
     for r in range(6):
@@ -287,6 +290,7 @@ def _register_modes(subparsers: Any) -> None:
         description="Undamped natural frequencies [Hz], damping ratios and mass-normalised "
                     "mode shapes of the platform at one pose.")
     add_model_arguments(parser)
+    add_damping_arguments(parser)
     parser.set_defaults(func=_run_modes)
 
 
@@ -334,7 +338,7 @@ def _run_harmonic(args: argparse.Namespace) -> int:
         print(json.dumps(report, indent=2))
         return 0
     print(f"pose {model.pose.describe()}; mass {model.inertia.mass:g} kg; "
-          f"{args.n} lines {args.fmin:g}-{args.fmax:g} Hz")
+          f"{args.n} lines {args.fmin:g}-{args.fmax:g} Hz; {model.damping_model} damping")
     for j, name in enumerate(DOFS):
         print(f"{name:>8}: peak {magnitude[j, peaks[j]]:.4g} {units[name]} at "
               f"{freq[peaks[j]]:.2f} Hz")
@@ -347,7 +351,8 @@ def _harmonic_csv(freq: np.ndarray, amplitudes: np.ndarray, args: argparse.Names
     buffer = io.StringIO()
     buffer.write(f"# hexvib harmonic: pose {list(args.pose)} (mm, deg), mass {args.mass} kg, "
                  f"force {list(args.force)} N at {list(args.point)} mm in {{P}}, moment "
-                 f"{list(args.moment)} N m; x(t) = Re(X exp(j omega t))\n")
+                 f"{list(args.moment)} N m; {args.damping} damping; "
+                 "x(t) = Re(X exp(j omega t))\n")
     writer = csv.writer(buffer, lineterminator="\n")
     header = ["freq [Hz]"]
     for name in DOFS:
@@ -369,6 +374,7 @@ def _register_harmonic(subparsers: Any) -> None:
         description="Complex amplitudes of the platform DOFs under a harmonic force at a "
                     "point of the platform and a moment, both in {P}.")
     add_model_arguments(parser)
+    add_damping_arguments(parser)
     parser.add_argument("--force", nargs=3, type=real(unit="N"), required=True,
                         metavar=("FX", "FY", "FZ"), help="force amplitude in {P} [N]")
     parser.add_argument("--moment", nargs=3, type=real(unit="N m"), default=[0.0, 0.0, 0.0],

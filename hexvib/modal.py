@@ -12,6 +12,9 @@ Damping ratios (documented choice):
     Modal approximation ``zeta_r = phi_r^T C_V phi_r / (2 omega_r)``: exact when ``C_V`` is
     diagonal in the undamped modes, as at poses where all pods have the same length and the
     pod table's ``C_T / K_T`` makes ``C_V`` proportional to ``K_V``; always computed.
+A hysteretic model (:mod:`hexvib.damping`) reports ``zeta = phi^T D_V phi / (2 omega^2)``
+and ``zeta_state_space = Im mu / (2 Re mu)`` of its complex eigenproblem (one pose).
+
 ``zeta_state_space``
     ``-Re(lambda) / |lambda|`` of the complex eigenvalues of the damped first-order system
     (12 states); exact for any damping. Computed by :func:`modal_analysis` (optional), not by
@@ -36,6 +39,7 @@ from enum import StrEnum
 import numpy as np
 from numpy.typing import NDArray
 
+from hexvib.damping import hysteretic_modal_damping
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import MassForm, PlatformInertia
 from hexvib.kinematics import NEAR_SINGULAR_GAIN, SINGULAR_CONDITION, length_scale
@@ -285,13 +289,18 @@ def modal_analysis(model: PlatformModel, *, state_space: bool = True) -> ModalRe
     status = np.where(omega2[..., 0] > 0, 0, 3).astype(np.int8)
     pod_motion = model.inv_jacobian @ phi
     result = _finish(omega2, phi, m_phi, pod_motion, model.c_t, status)
+    zeta, zeta_complex = result.zeta, None
+    if model.loss_factor is not None:
+        zeta, zeta_complex = hysteretic_modal_damping(model, result.mode_shapes, result.f_n)
     if not state_space:
-        return result
-    zeta_ss = _state_space_zeta(model)
+        return result if model.loss_factor is None else ModalResult(
+            f_n=result.f_n, mode_shapes=result.mode_shapes, zeta=zeta, energy=result.energy,
+            labels=result.labels, status=result.status)
+    zeta_ss = _state_space_zeta(model) if model.loss_factor is None else zeta_complex
     return ModalResult(
         f_n=result.f_n,
         mode_shapes=result.mode_shapes,
-        zeta=result.zeta,
+        zeta=zeta,
         energy=result.energy,
         labels=result.labels,
         zeta_state_space=zeta_ss,

@@ -6,7 +6,9 @@
 axial spring-dampers: ``K_V = J^-T K_T J^-1`` and ``C_V = J^-T C_T J^-1`` with ``K_T``, ``C_T``
 diagonal, each pod's entries taken from a :class:`~modalid.podtable.PodTable` at that pod's
 own length (one table shared by the six pods, or six: :class:`hexvib.pods.PodTables`).
-``M_V`` comes from :class:`~hexvib.inertia.PlatformInertia` (``form`` there).
+``M_V`` comes from :class:`~hexvib.inertia.PlatformInertia` (``form`` there). Damping is
+viscous (``C_V``, the paper's) or hysteretic (``D_V``, a loss factor per pod):
+:mod:`hexvib.damping`.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from hexvib.damping import DampingModel, check_damping_model, pod_loss_factors
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import MassForm, PlatformInertia
 from hexvib.kinematics import NEAR_SINGULAR_GAIN, SINGULAR_CONDITION, inverse_kinematics
@@ -60,6 +63,9 @@ class PlatformModel:
         Mass properties used for ``M_V``.
     mass_form : {"rigid_body", "paper"}
         Form of ``M_V`` (:mod:`hexvib.inertia`).
+    loss_factor : ndarray, shape (..., 6), optional
+        Each pod's hysteretic loss factor ``eta_i`` [1]: the model is hysteretic
+        (:mod:`hexvib.damping`; ``damping`` and ``c_t`` are then zero). None: viscous.
     """
 
     pose: Pose
@@ -72,12 +78,15 @@ class PlatformModel:
     c_t: NDArray[np.float64]
     inertia: PlatformInertia
     mass_form: MassForm = "paper"
+    loss_factor: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         batch = self.pose.shape
         for name, tail in (("mass", (6, 6)), ("damping", (6, 6)), ("stiffness", (6, 6)),
                            ("inv_jacobian", (6, 6)), ("pod_lengths", (6,)), ("k_t", (6,)),
-                           ("c_t", (6,))):
+                           ("c_t", (6,)), ("loss_factor", (6,))):
+            if getattr(self, name) is None:
+                continue
             array = np.array(getattr(self, name), dtype=np.float64)
             if array.shape != (*batch, *tail):
                 raise ValueError(f"{name} has shape {array.shape}, expected {(*batch, *tail)}")
@@ -96,6 +105,8 @@ class PlatformModel:
         extrapolate: bool = False,
         max_condition: float = SINGULAR_CONDITION,
         allow_near_singular: bool = False,
+        damping: DampingModel = "viscous",
+        loss_factor: float | None = None,
     ) -> PlatformModel:
         """Assemble ``M_V``, ``C_V``, ``K_V`` at one pose or a batch of poses.
 
@@ -120,6 +131,11 @@ class PlatformModel:
         allow_near_singular : bool
             Accept a pose whose error gain exceeds
             :data:`~hexvib.kinematics.NEAR_SINGULAR_GAIN` (``docs/hexvib_singularity.md``).
+        damping : {"viscous", "hysteretic"}
+            Damping model (:mod:`hexvib.damping`); ``"viscous"`` is the paper's.
+        loss_factor : float, optional
+            Hysteretic loss factor of every pod [1], ``0 <= eta <= 1``; default ``2 zeta``
+            of the pod table at each pod's length.
 
         Raises
         ------
@@ -132,6 +148,8 @@ class PlatformModel:
             The pose is near singular and not ``allow_near_singular``.
         ExtrapolationError
             A pod length is outside the pod table's tested range and not ``extrapolate``.
+        LossFactorError
+            A loss factor outside ``[0, 1]`` (names the table file and value).
 
         Examples
         --------
@@ -149,6 +167,10 @@ class PlatformModel:
         k_t = np.asarray(pods.k_t_at(lengths, extrapolate=extrapolate), dtype=np.float64)
         c_t = np.asarray(pods.c_t_at(lengths, extrapolate=extrapolate), dtype=np.float64)
         j_inv = kinematics.inv_jacobian
+        eta = None
+        if check_damping_model(damping) == "hysteretic":
+            eta = pod_loss_factors(pods, lengths, loss_factor)
+            c_t = np.zeros_like(c_t)
         return cls(
             pose=pose,
             mass=inertia.mass_matrix(pose.rotation, form=mass_form),
@@ -160,7 +182,20 @@ class PlatformModel:
             c_t=c_t,
             inertia=inertia,
             mass_form=mass_form,
+            loss_factor=eta,
         )
+
+    @property
+    def damping_model(self) -> DampingModel:
+        """``"hysteretic"`` when the model has loss factors, else ``"viscous"``."""
+        return "viscous" if self.loss_factor is None else "hysteretic"
+
+    @property
+    def structural_damping(self) -> NDArray[np.float64]:
+        """``D_V = J^-T diag(eta_i K_T,i) J^-1`` (..., 6, 6) [N/m, N, N m]; zero if viscous."""
+        if self.loss_factor is None:
+            return np.zeros_like(self.stiffness)
+        return np.asarray(congruence(self.inv_jacobian, self.loss_factor * self.k_t))
 
     @property
     def dofs(self) -> tuple[str, ...]:
@@ -190,4 +225,5 @@ class PlatformModel:
             c_t=self.c_t[index],
             inertia=self.inertia,
             mass_form=self.mass_form,
+            loss_factor=None if self.loss_factor is None else self.loss_factor[index],
         )

@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
+from hexvib.damping import hysteretic_poles
 from hexvib.errors import HexvibInputError
 from hexvib.inertia import cross_matrix
 from hexvib.model import DOFS, PlatformModel
@@ -124,8 +125,14 @@ class ComplexModes:
 
     @classmethod
     def from_model(cls, model: PlatformModel) -> ComplexModes:
-        """Diagonalise the state matrix of a single-pose model (``numpy.linalg.eig``)."""
+        """Diagonalise the state matrix of a single-pose model (``numpy.linalg.eig``).
+
+        A hysteretic model's poles and residues come from its complex eigenproblem
+        (:func:`hexvib.damping.hysteretic_poles`).
+        """
         _single(model)
+        if model.loss_factor is not None:
+            return cls(*hysteretic_poles(model))
         m_inv = np.linalg.inv(model.mass)
         state = np.zeros((12, 12))
         state[:6, 6:] = np.eye(6)
@@ -168,6 +175,8 @@ def _direct(model: PlatformModel, freq: NDArray[np.float64], rhs: NDArray[np.com
     for start in range(0, freq.size, 4096):
         w = omega[start:start + 4096, None, None]
         dynamic = model.stiffness - w**2 * model.mass + 1j * w * model.damping
+        if model.loss_factor is not None:
+            dynamic = dynamic + 1j * model.structural_damping
         out[:, :, start:start + 4096] = np.moveaxis(
             np.linalg.solve(dynamic, np.broadcast_to(rhs, (w.shape[0], *rhs.shape))), 0, -1)
     return out
@@ -231,6 +240,7 @@ def harmonic_response(
         "mass_kg": model.inertia.mass,
         "mass_form": model.mass_form,
         "method": method,
+        "damping": model.damping_model,
         "load_frame": "{P}",
         "output_frame": "{W}",
     }
@@ -363,6 +373,9 @@ def integrate_steady_state(
         Longest allowed integration [s]; a longer one raises :class:`HexvibInputError`.
     """
     _single(model)
+    if model.loss_factor is not None:
+        raise HexvibInputError("a hysteretic model has no time integration (it is not causal): "
+                               "use harmonic_response")
     if not (np.isfinite(freq) and freq > 0):
         raise HexvibInputError(f"freq must be > 0 Hz, got {freq!r}")
     load_v = load_matrix(model.rotation, point_p) @ np.concatenate(
