@@ -559,7 +559,7 @@ def _run_main(args: argparse.Namespace) -> int:
                               settings=StudySettings(fast=args.fast,
                                                      extrapolate=args.extrapolate),
                               constant_pods=args.constant_pods, log=print,
-                              progress=_progress_bar())
+                              progress=_progress_bar(), damping=args.damping)
     print(f"done in {result.seconds:.1f} s: {len(result.campaign.tests)} pod tests "
           f"({len(result.campaign.failed)} failed); report: {result.folder / 'index.html'}")
     if not result.ok:
@@ -581,6 +581,9 @@ def _register_run(subparsers: Any) -> None:
                         help="coarser spindle-speed grid (25 rpm; resonance speeds are still "
                              "added) for a quick look")
     add_pod_range_arguments(parser)
+    parser.add_argument("--damping", choices=("viscous", "hysteretic"),
+                        help="platform damping model (hexvib.damping); default the manifest's "
+                             "[defaults] damping, else 'viscous' (the paper's)")
     parser.set_defaults(func=_run_main)
 
 COMMANDS: list[tuple[str, Callable[[Any], None]]] = [

@@ -39,7 +39,12 @@ from enum import StrEnum
 import numpy as np
 from numpy.typing import NDArray
 
-from hexvib.damping import hysteretic_modal_damping
+from hexvib.damping import (
+    DampingModel,
+    check_damping_model,
+    hysteretic_modal_damping,
+    pod_loss_factors,
+)
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import MassForm, PlatformInertia
 from hexvib.kinematics import NEAR_SINGULAR_GAIN, SINGULAR_CONDITION, length_scale
@@ -208,11 +213,13 @@ def _finish(
     pod_motion: NDArray[np.float64],
     c_t: NDArray[np.float64],
     status: NDArray[np.int8],
+    structural: bool = False,
 ) -> ModalResult:
     """Align pairs, normalise signs, label, damp; NaN where ``status != 0``.
 
     ``pod_motion = J^-1 phi`` (..., pod, mode) gives ``phi^T C_V phi = sum_i c_i
-    pod_motion_i^2`` without forming ``C_V``.
+    pod_motion_i^2`` without forming ``C_V``; with ``structural``, ``c_t`` holds
+    ``eta_i K_T,i`` and ``zeta = phi^T D_V phi / (2 omega^2)`` (:mod:`hexvib.damping`).
     """
     _align_degenerate(omega2, phi, m_phi, pod_motion)
     energy = np.ascontiguousarray(np.swapaxes(phi * m_phi, -1, -2))  # (..., mode, dof)
@@ -223,7 +230,8 @@ def _finish(
     phi = phi * sign[..., None, :]
     omega = np.sqrt(np.maximum(omega2, 0.0))
     with np.errstate(divide="ignore", invalid="ignore"):
-        zeta = np.sum(pod_motion**2 * c_t[..., :, None], axis=-2) / (2.0 * omega)
+        zeta = np.sum(pod_motion**2 * c_t[..., :, None], axis=-2) / (
+            2.0 * (omega**2 if structural else omega))
     bad = status != 0
     if np.any(bad):
         omega = np.where(bad[..., None], np.nan, omega)
@@ -324,6 +332,8 @@ def modal_sweep(
     extrapolate: bool = False,
     max_condition: float = SINGULAR_CONDITION,
     max_gain: float | None = NEAR_SINGULAR_GAIN,
+    damping: DampingModel = "viscous",
+    loss_factor: float | None = None,
 ) -> ModalResult:
     """Undamped modes and modal damping at many poses at once, masking unusable poses.
 
@@ -344,6 +354,9 @@ def modal_sweep(
     max_gain : float or None
         A pose is marked near singular (status 4) when its
         :func:`~hexvib.kinematics.error_gain` exceeds ``max_gain`` (None: not checked).
+    damping, loss_factor
+        Damping model, as :meth:`~hexvib.model.PlatformModel.at_pose`; ``zeta`` is its
+        modal approximation (module docstring).
 
     Returns
     -------
@@ -408,4 +421,7 @@ def modal_sweep(
         m_phi = np.concatenate([rotation @ m_phi[..., :3, :], rotation @ m_phi[..., 3:, :]],
                                axis=-2)
     pod_motion = g @ psi  # J^-1 phi = (J^-1 T)(M_P^-1/2 psi)
+    if check_damping_model(damping) == "hysteretic":
+        structural = pod_loss_factors(pods, clipped, loss_factor) * k_t
+        return _finish(omega2, phi, m_phi, pod_motion, structural, status, structural=True)
     return _finish(omega2, phi, m_phi, pod_motion, c_t, status)

@@ -23,11 +23,12 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from modalid_datasets import dataset_path
 
+from hexvib.damping import DampingModel, check_damping_model
 from hexvib.errors import HexvibError
 from hexvib.report import write_platform_report
 from hexvib.report.index import subreport_nav, write_index
@@ -90,6 +91,7 @@ def run_main_job(
     constant_pods: bool = False,
     log: Log | None = None,
     progress: StageProgress | None = None,
+    damping: DampingModel | None = None,
 ) -> MainJobResult:
     """Run identification, pod table, platform study and reports; see the module docstring.
 
@@ -108,6 +110,9 @@ def run_main_job(
         ``log(line)`` for stage messages.
     progress : callable, optional
         ``progress(stage, done, total)`` within long stages.
+    damping : {"viscous", "hysteretic"}, optional
+        Platform damping model (``--damping``); default the manifest's ``[defaults]
+        damping``, unless ``settings`` chooses ``"hysteretic"``.
 
     Returns
     -------
@@ -146,8 +151,9 @@ def run_main_job(
             say("[2/3] platform study: Table 2 modes, workspace maps, Section 4 harmonic case, "
                 "milling sweeps")
             try:
-                study = run_platform_study(pods, settings=settings or StudySettings(),
-                                           progress=progress)
+                study = run_platform_study(pods, settings=_with_damping(
+                    settings or StudySettings(), damping or campaign.damping),
+                    progress=progress)
             except (HexvibError, ModalidError) as err:
                 why = f"platform study failed: {' '.join(str(err).split())}"
         write_identification_report(
@@ -170,6 +176,13 @@ def run_main_job(
         write_index(result, study, temporary, flags=flags, seconds=seconds)
     return MainJobResult(folder, result, study, time.perf_counter() - start,
                          tuple(text for _, text in flags))
+
+
+def _with_damping(settings: StudySettings, damping: str) -> StudySettings:
+    """``settings`` with the damping model chosen (its own when it is not the default)."""
+    if settings.damping != "viscous":
+        return settings
+    return replace(settings, damping=check_damping_model(damping, "--damping"))
 
 
 def _study_pods(result: CampaignResult, constant_pods: bool) -> tuple[PodTable | None, str]:

@@ -63,6 +63,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hexvib.chatter import StabilityLobes
+from hexvib.damping import DampingModel
+from hexvib.damping_compare import DampingComparison, compare_damping
+from hexvib.errors import HexvibError
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import MassForm, PlatformInertia
 from hexvib.kinematics import pod_kinematics
@@ -392,6 +395,11 @@ class StudySettings:
         Let the pod table extend beyond its tested lengths.
     fast : bool
         Coarser spindle-speed step (module notes), for tests.
+    damping : {"viscous", "hysteretic"}
+        Damping model (:mod:`hexvib.damping`); the milling study also gives the peak
+        amplitudes under the other one (:mod:`hexvib.damping_compare`).
+    loss_factor : float, optional
+        Hysteretic loss factor of every pod [1] (default ``2 zeta`` of the pod table).
     """
 
     configurations: tuple[TableConfiguration, ...] = PAPER_CONFIGURATIONS
@@ -402,6 +410,8 @@ class StudySettings:
     mass_form: MassForm = "paper"
     extrapolate: bool = False
     fast: bool = False
+    damping: DampingModel = "viscous"
+    loss_factor: float | None = None
 
     def effective(self) -> StudySettings:
         """The settings actually used: ``fast`` applied (spindle-speed step 25 rpm)."""
@@ -441,6 +451,8 @@ class StudySettings:
             "mass_form": settings.mass_form,
             "extrapolate": settings.extrapolate,
             "fast": self.fast,
+            "damping": settings.damping,
+            "loss_factor": settings.loss_factor,
         }
 
 
@@ -616,6 +628,12 @@ class PlatformStudy:
     coverage : tuple of PoseCoverage
         Every configuration of the settings, then the harmonic case, with its pod-table
         coverage (module notes).
+    damping_comparison : DampingComparison or None
+        Milling peak amplitudes under the damping model used and the other one; None when
+        there is no milling study or the other model cannot be assembled
+        (``damping_comparison_note`` says why).
+    damping_comparison_note : str
+        Why ``damping_comparison`` is None (empty otherwise).
     """
 
     settings: StudySettings
@@ -631,6 +649,8 @@ class PlatformStudy:
     milling: MillingStudy | None
     comparison: tuple[ComparisonRow, ...]
     coverage: tuple[PoseCoverage, ...] = ()
+    damping_comparison: DampingComparison | None = None
+    damping_comparison_note: str = ""
 
     @property
     def maps(self) -> tuple[FrequencyMap, ...]:
@@ -706,7 +726,8 @@ def _harmonic(settings: StudySettings, geometry: HexapodGeometry, pods: PodTable
     model = PlatformModel.at_pose(
         geometry, Pose(np.array(case.position), np.array(case.angles)), pods,
         settings.inertia(case.mass), mass_form=settings.mass_form,
-        extrapolate=settings.extrapolate)
+        extrapolate=settings.extrapolate, damping=settings.damping,
+        loss_factor=settings.loss_factor)
     pose = PlatformDynamics.from_model(model)
     f_r = pose.natural_frequencies
     uniform = case.uniform_grid
@@ -855,7 +876,8 @@ def run_platform_study(
     for index, configuration in enumerate(configurations):
         model = PlatformModel.at_pose(
             geometry, configuration.pose, pods, effective.inertia(configuration.mass),
-            mass_form=effective.mass_form, extrapolate=allow)
+            mass_form=effective.mass_form, extrapolate=allow, damping=effective.damping,
+            loss_factor=effective.loss_factor)
         modes_list.append(modal_analysis(model))
         dynamics_list.append(PlatformDynamics.from_model(model, tool_point=point,
                                                          label=configuration.label))
@@ -864,7 +886,8 @@ def run_platform_study(
 
     grid = effective.workspace
     options = {"inertia": effective.inertia, "mass_form": effective.mass_form,
-               "extrapolate": effective.extrapolate}
+               "extrapolate": effective.extrapolate, "damping": effective.damping,
+               "loss_factor": effective.loss_factor}
     _report(progress, "workspace maps", 0, 3)
     height_map = sweep_workspace(geometry, pods, z=grid.heights, masses=grid.masses,
                                  **options).squeeze()  # type: ignore[arg-type]
@@ -884,6 +907,10 @@ def run_platform_study(
         _report(progress, "harmonic response", 1, 1)
 
     milling = _milling(effective, dynamics, progress) if dynamics else None
+    damping_comparison, note = None, "no milling study"
+    if milling is not None:
+        damping_comparison, note = _other_damping(effective, geometry, pods, configurations,
+                                                  point, milling)
 
     comparison = _comparison(configurations, modes, harmonic, milling)
     _report(progress, "comparison", 1, 1)
@@ -891,4 +918,22 @@ def run_platform_study(
         settings=effective, geometry=geometry, pods=pods, configurations=configurations,
         dynamics=dynamics, modes=modes, height_map=height_map, payload_map=payload_map,
         xy_map=xy_map, harmonic=harmonic, milling=milling, comparison=comparison,
-        coverage=tuple(coverage))
+        coverage=tuple(coverage), damping_comparison=damping_comparison,
+        damping_comparison_note=note)
+
+
+def _other_damping(settings: StudySettings, geometry: HexapodGeometry, pods: PodTable,
+                   configurations: tuple[TableConfiguration, ...],
+                   point: NDArray[np.float64] | None, milling: MillingStudy
+                   ) -> tuple[DampingComparison | None, str]:
+    """The milling peaks under the other damping model (:mod:`hexvib.damping_compare`)."""
+    other = "viscous" if settings.damping == "hysteretic" else "hysteretic"
+    try:
+        dynamics = [PlatformDynamics.from_model(PlatformModel.at_pose(
+            geometry, c.pose, pods, settings.inertia(c.mass), mass_form=settings.mass_form,
+            extrapolate=settings.extrapolate or pods.is_constant, damping=other),
+            tool_point=point, label=c.label) for c in configurations]
+    except HexvibError as err:
+        return None, f"{other} damping not computed: {err}"
+    return compare_damping(milling.sweep, settings.damping, dynamics, milling.conditions,
+                           tuple(settings.milling.rpm)), ""

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from hexvib.damping import DampingModel
 from hexvib.errors import HexvibInputError
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import MassForm, PlatformInertia
@@ -176,6 +177,8 @@ def sweep_workspace(
     mass_form: MassForm = "paper",
     extrapolate: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    damping: DampingModel = "viscous",
+    loss_factor: float | None = None,
 ) -> FrequencyMap:
     """Modal frequencies on a grid of pod tables x masses x (x, y, z, rx, ry, rz).
 
@@ -204,6 +207,8 @@ def sweep_workspace(
         2 (module notes).
     progress : callable, optional
         Called as ``progress(done, total)`` after each block of poses.
+    damping, loss_factor
+        Damping model (:mod:`hexvib.damping`), as :func:`~hexvib.modal.modal_sweep`.
 
     Returns
     -------
@@ -260,7 +265,8 @@ def sweep_workspace(
                 stop = min(start + _CHUNK, n_poses)
                 modes = modal_sweep(
                     geometry, Pose(positions[start:stop], angles[start:stop]), table, body,
-                    mass_form=mass_form, extrapolate=allow)
+                    mass_form=mass_form, extrapolate=allow, damping=damping,
+                    loss_factor=loss_factor)
                 flat_f[start:stop] = modes.f_n
                 flat_z[start:stop] = modes.zeta
                 flat_l[start:stop] = modes.labels

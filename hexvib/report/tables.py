@@ -151,9 +151,11 @@ def _natural_table(study: PlatformStudy) -> _Table:
                                "height": configuration.height, "mass": configuration.mass}
         row.update({f"f_{label}": freq[label] for label in _LABELS})
         row.update({f"zeta_{label}": zeta[label] for label in _LABELS})
+        row["damping"] = study.settings.damping
         rows.append(row)
     units = _frequency_units({"key": "text", "configuration": "index", "description": "text",
                               "height": "m", "mass": "kg"})
+    units["damping"] = "text"
     return _table("natural_frequencies", "Natural frequencies and modal damping per "
                   "configuration, by mode label (lowest mode with the label)", units, rows)
 
@@ -173,11 +175,13 @@ def _modes_table(study: PlatformStudy) -> _Table:
             shape = np.asarray(modes.mode_shapes[:, r])
             shape = np.where(np.abs(shape) < _ROUND_OFF * np.abs(shape).max(), 0.0, shape)
             row.update({f"shape_{dof}": shape[d] for d, dof in enumerate(DOFS)})
+            row["damping"] = study.settings.damping
             rows.append(row)
     units = {"key": "text", "configuration": "index", "height": "m", "mass": "kg",
              "mode": "index", "label": "text", "f_n": "Hz", "zeta": "1",
              "zeta_state_space": "1", "energy_share": "1"}
     units.update({f"shape_{dof}": unit for dof, unit in zip(DOFS, _SHAPE_UNITS, strict=True)})
+    units["damping"] = "text"
     return _table("modes", "Modes per configuration: undamped natural frequency, modal "
                   "damping ratio, label by dominant kinetic energy, mass-normalised shape",
                   units, rows)
@@ -418,6 +422,26 @@ def _coverage_table(study: PlatformStudy) -> _Table:
                    "pod_length_max": "m", "status": "text", "computed": "text"}, rows)
 
 
+def _with_other_damping(table: _Table, study: PlatformStudy) -> _Table:
+    """``vibration_ranges`` with the damping model and, when computed, the other model's
+    min / max peaks over configurations (``<dof>_min_other`` / ``<dof>_max_other``) at the end.
+    """
+    comparison = study.damping_comparison
+    units = {**table.units, "damping": "text", "other_damping": "text"}
+    rows = []
+    for o, row in enumerate(table.rows):
+        more: dict[str, Any] = {"damping": study.settings.damping,
+                                "other_damping": None if comparison is None
+                                else comparison.other}
+        for d, dof in enumerate(DOFS):
+            units[f"{dof}_min_other"] = units[f"{dof}_max_other"] = DOF_UNITS[d]
+            peaks = None if comparison is None else comparison.peak_other[:, o, d]
+            more[f"{dof}_min_other"] = None if peaks is None else peaks.min()
+            more[f"{dof}_max_other"] = None if peaks is None else peaks.max()
+        rows.append({**row, **more})
+    return _table(table.name, table.title, units, rows)
+
+
 def platform_tables(study: PlatformStudy) -> dict[str, _Table]:
     """The tables of :data:`TABLES`, built from the study (rounded, keyed rows)."""
     tables = [
@@ -440,9 +464,10 @@ def platform_tables(study: PlatformStudy) -> dict[str, _Table]:
             _ranges_table(study, "resonance_ranges", "Table 5 analogue: tooth-passing "
                           "frequencies at which each DOF resonates (k f = f_r), min / max over "
                           "configurations", study.milling.frequency_ranges, ("Hz",) * 6),
-            _ranges_table(study, "vibration_ranges", "Table 6 analogue: largest amplitude over "
-                          "spindle speed, min / max over configurations",
-                          study.milling.vibration_ranges, DOF_UNITS, _vibration_extra(study)),
+            _with_other_damping(_ranges_table(
+                study, "vibration_ranges", "Table 6 analogue: largest amplitude over "
+                "spindle speed, min / max over configurations",
+                study.milling.vibration_ranges, DOF_UNITS, _vibration_extra(study)), study),
             safe, bands, _chatter_table(study)]
     tables += [_comparison_table(study), _coverage_table(study)]
     return {table.name: table for table in tables}
