@@ -38,6 +38,7 @@ from hexvib.pods import PodTables
 from hexvib.pose import Pose
 from hexvib.response import harmonic_response, response_to_load
 from hexvib.sweep import sweep_workspace
+from hexvib.uncertainty import frequency_uncertainty
 from modalid._cliargs import (
     CliParser,
     integer,
@@ -69,6 +70,8 @@ point_mm = real(low=-_MAX_POINT_MM, high=_MAX_POINT_MM, unit="mm")
 _UNITS_MODES = {
     "natural_frequencies": "Hz",
     "f_n": "Hz",
+    "f_n_std": "Hz (standard deviation from the pod table's k_t_std, hexvib.uncertainty; 0 "
+               "without it)",
     "zeta": "1 (modal approximation phi^T C phi / (2 omega))",
     "zeta_state_space": "1 (from the complex eigenvalues)",
     "shape": "mass-normalised (phi^T M_V phi = 1); u_*: m per sqrt(kg), theta_*: rad per "
@@ -145,7 +148,13 @@ class ModelInputs:
     inertia_of: Callable[[float], PlatformInertia]
     inertia_text: str
     files: tuple[Path, ...]
-    pod_tables: Path | None = None
+    pod_tables: PodTables | None = None
+    pod_tables_path: Path | None = None
+
+
+def pods_of(args: argparse.Namespace, inputs: ModelInputs) -> PodTable | PodTables:
+    """The per-pod tables of ``--pod-tables`` if given, else the first ``--pods`` table."""
+    return inputs.pod_tables if inputs.pod_tables is not None else inputs.pods[0]
 
 
 def model_inputs(args: argparse.Namespace) -> ModelInputs:
@@ -218,14 +227,14 @@ def _single_model(args: argparse.Namespace) -> tuple[PlatformModel, ModelInputs]
     inputs = model_inputs(args)
     check_mass(args.mass, inputs.geometry)
     pose = Pose.from_mm_deg(*args.pose)
-    pods: PodTable | PodTables = inputs.pods[0]
     if args.pod_tables is not None:
         if args.pods is not None:
             raise HexvibInputError("give --pods (one table for every pod) or --pod-tables "
                                    "(one per pod), not both")
-        pods = PodTables.read_csv(args.pod_tables)
         inputs = replace(inputs, files=(*inputs.files, args.pod_tables),
-                         pod_tables=args.pod_tables)
+                         pod_tables=PodTables.read_csv(args.pod_tables),
+                         pod_tables_path=args.pod_tables)
+    pods = pods_of(args, inputs)
     model = PlatformModel.at_pose(inputs.geometry, pose, pods,
                                   inputs.inertia_of(args.mass), mass_form=args.mass_form,
                                   extrapolate=args.extrapolate,
@@ -245,7 +254,7 @@ def _model_summary(model: PlatformModel, inputs: ModelInputs) -> dict[str, Any]:
         "mass_form": model.mass_form,
         "geometry": inputs.geometry.name,
         "pods": dict(inputs.pods[0].provenance).get("path", "paper Table 1"),
-        **({"pod_tables": str(inputs.pod_tables)} if inputs.pod_tables else {}),
+        **({"pod_tables": str(inputs.pod_tables_path)} if inputs.pod_tables else {}),
         "damping": model.damping_model,
         "pod_lengths": (model.pod_lengths / _MM).round(6).tolist(),
     }
@@ -259,9 +268,11 @@ def _run_modes(args: argparse.Namespace) -> int:
         report = _model_summary(model, inputs)
         assert modes.zeta_state_space is not None
         report["natural_frequencies"] = modes.f_n.tolist()
+        spread = frequency_uncertainty(model, pods_of(args, inputs)).f_n_std
         report["modes"] = [
             {
                 "f_n": float(modes.f_n[r]),
+                "f_n_std": float(spread[r]),
                 "zeta": float(modes.zeta[r]),
                 "zeta_state_space": float(modes.zeta_state_space[r]),
                 "label": str(modes.labels[r]),

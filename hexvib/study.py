@@ -88,6 +88,7 @@ from hexvib.model import DOFS, PlatformModel
 from hexvib.pose import Pose
 from hexvib.response import harmonic_response, load_matrix
 from hexvib.sweep import FrequencyMap, sweep_workspace
+from hexvib.uncertainty import frequency_uncertainty
 from modalid.frf import FRF
 from modalid.podtable import PodTable
 
@@ -634,6 +635,9 @@ class PlatformStudy:
         (``damping_comparison_note`` says why).
     damping_comparison_note : str
         Why ``damping_comparison`` is None (empty otherwise).
+    f_n_std : tuple of ndarray
+        Per configuration, the standard deviations (6,) of ``modes[i].f_n`` [Hz] from the pod
+        table's ``k_t_std`` (:mod:`hexvib.uncertainty`; zeros without it).
     """
 
     settings: StudySettings
@@ -651,6 +655,7 @@ class PlatformStudy:
     coverage: tuple[PoseCoverage, ...] = ()
     damping_comparison: DampingComparison | None = None
     damping_comparison_note: str = ""
+    f_n_std: tuple[NDArray[np.float64], ...] = ()
 
     @property
     def maps(self) -> tuple[FrequencyMap, ...]:
@@ -870,7 +875,7 @@ def run_platform_study(
                               Pose(np.array(case.position), np.array(case.angles)), pods, allow))
     n_config = len(configurations)
 
-    dynamics_list, modes_list = [], []
+    dynamics_list, modes_list, spread = [], [], []
     point = None if effective.milling.tool_point is None else np.asarray(
         effective.milling.tool_point, dtype=float)
     for index, configuration in enumerate(configurations):
@@ -879,6 +884,7 @@ def run_platform_study(
             mass_form=effective.mass_form, extrapolate=allow, damping=effective.damping,
             loss_factor=effective.loss_factor)
         modes_list.append(modal_analysis(model))
+        spread.append(frequency_uncertainty(model, pods).f_n_std)
         dynamics_list.append(PlatformDynamics.from_model(model, tool_point=point,
                                                          label=configuration.label))
         _report(progress, "modes", index + 1, n_config)
@@ -919,7 +925,7 @@ def run_platform_study(
         dynamics=dynamics, modes=modes, height_map=height_map, payload_map=payload_map,
         xy_map=xy_map, harmonic=harmonic, milling=milling, comparison=comparison,
         coverage=tuple(coverage), damping_comparison=damping_comparison,
-        damping_comparison_note=note)
+        damping_comparison_note=note, f_n_std=tuple(spread))
 
 
 def _other_damping(settings: StudySettings, geometry: HexapodGeometry, pods: PodTable,

@@ -142,7 +142,8 @@ def _frequency_units(prefix: Mapping[str, str]) -> dict[str, str]:
 
 def _natural_table(study: PlatformStudy) -> _Table:
     rows = []
-    for configuration, modes in zip(study.configurations, study.modes, strict=True):
+    for index, (configuration, modes) in enumerate(zip(study.configurations, study.modes,
+                                                       strict=True)):
         freq = _by_label(modes.labels, modes.f_n)
         zeta = _by_label(modes.labels, modes.zeta)
         row: dict[str, Any] = {"key": _config_key(configuration.number),
@@ -152,17 +153,21 @@ def _natural_table(study: PlatformStudy) -> _Table:
         row.update({f"f_{label}": freq[label] for label in _LABELS})
         row.update({f"zeta_{label}": zeta[label] for label in _LABELS})
         row["damping"] = study.settings.damping
+        spread = _by_label(modes.labels, study.f_n_std[index])
+        row.update({f"f_{label}_std": spread[label] for label in _LABELS})
         rows.append(row)
     units = _frequency_units({"key": "text", "configuration": "index", "description": "text",
                               "height": "m", "mass": "kg"})
     units["damping"] = "text"
+    units.update({f"f_{label}_std": "Hz" for label in _LABELS})
     return _table("natural_frequencies", "Natural frequencies and modal damping per "
                   "configuration, by mode label (lowest mode with the label)", units, rows)
 
 
 def _modes_table(study: PlatformStudy) -> _Table:
     rows = []
-    for configuration, modes in zip(study.configurations, study.modes, strict=True):
+    for c, (configuration, modes) in enumerate(zip(study.configurations, study.modes,
+                                                   strict=True)):
         zeta_ss = modes.zeta_state_space
         for r in range(6):
             row: dict[str, Any] = {
@@ -176,12 +181,14 @@ def _modes_table(study: PlatformStudy) -> _Table:
             shape = np.where(np.abs(shape) < _ROUND_OFF * np.abs(shape).max(), 0.0, shape)
             row.update({f"shape_{dof}": shape[d] for d, dof in enumerate(DOFS)})
             row["damping"] = study.settings.damping
+            row["f_n_std"] = study.f_n_std[c][r]
             rows.append(row)
     units = {"key": "text", "configuration": "index", "height": "m", "mass": "kg",
              "mode": "index", "label": "text", "f_n": "Hz", "zeta": "1",
              "zeta_state_space": "1", "energy_share": "1"}
     units.update({f"shape_{dof}": unit for dof, unit in zip(DOFS, _SHAPE_UNITS, strict=True)})
     units["damping"] = "text"
+    units["f_n_std"] = "Hz"
     return _table("modes", "Modes per configuration: undamped natural frequency, modal "
                   "damping ratio, label by dominant kinetic energy, mass-normalised shape",
                   units, rows)
