@@ -70,8 +70,8 @@ point_mm = real(low=-_MAX_POINT_MM, high=_MAX_POINT_MM, unit="mm")
 _UNITS_MODES = {
     "natural_frequencies": "Hz",
     "f_n": "Hz",
-    "f_n_std": "Hz (standard deviation from the pod table's k_t_std, hexvib.uncertainty; 0 "
-               "without it)",
+    "f_n_std": "Hz (standard deviation from the pod table's k_t_std, hexvib.uncertainty; "
+               "absent without it)",
     "zeta": "1 (modal approximation phi^T C phi / (2 omega))",
     "zeta_state_space": "1 (from the complex eigenvalues)",
     "shape": "mass-normalised (phi^T M_V phi = 1); u_*: m per sqrt(kg), theta_*: rad per "
@@ -268,11 +268,11 @@ def _run_modes(args: argparse.Namespace) -> int:
         report = _model_summary(model, inputs)
         assert modes.zeta_state_space is not None
         report["natural_frequencies"] = modes.f_n.tolist()
-        spread = frequency_uncertainty(model, pods_of(args, inputs)).f_n_std
+        spread = frequency_uncertainty(model, pods_of(args, inputs))
         report["modes"] = [
             {
                 "f_n": float(modes.f_n[r]),
-                "f_n_std": float(spread[r]),
+                **({"f_n_std": float(spread.f_n_std[r])} if spread.parameters else {}),
                 "zeta": float(modes.zeta[r]),
                 "zeta_state_space": float(modes.zeta_state_space[r]),
                 "label": str(modes.labels[r]),

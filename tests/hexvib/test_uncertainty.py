@@ -1,8 +1,11 @@
 """Pod-table uncertainty carried to the platform: closed form, central differences, Monte Carlo."""
 
+import json
+
 import numpy as np
 import pytest
 
+from hexvib import cli
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import PlatformInertia
 from hexvib.machining import PlatformDynamics, steady_state_response
@@ -18,6 +21,7 @@ from hexvib.uncertainty import (
     propagate,
     table_parameters,
 )
+from modalid.io.podtable import read_podtable_csv
 from modalid.podtable import PodTable
 
 GEOMETRY = HexapodGeometry.paper()
@@ -118,3 +122,17 @@ def test_study_reports_the_frequency_std(paper_study, main_job):
         assert np.all(expected > 0), configuration.label
     text = (result.folder / "platform" / "natural_frequencies.csv").read_text()
     assert "f_x_std [Hz]" in text
+
+
+def test_cli_modes_gives_f_n_std_when_the_table_has_k_t_std(tmp_path, capsys):
+    path = tmp_path / "pods.csv"
+    path.write_text("pod_length [mm],k_t [N/m],c_t [N s/m],k_t_std [N/m],c_t_std [N s/m]\n"
+                    "760.2,2.5e8,1031,5e6,50\n968.9,1.05e8,366,2.1e6,20\n")
+    argv = ["modes", "--pose", "20", "-10", "850", "2", "-1", "5", "--mass", "40.6", "--json"]
+    assert cli.main(argv) == 0
+    assert "f_n_std" not in json.loads(capsys.readouterr().out)["modes"][0]
+    assert cli.main([*argv, "--pods", str(path)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    model = PlatformModel.at_pose(GEOMETRY, POSE, read_podtable_csv(path), INERTIA)
+    expected = frequency_uncertainty(model, read_podtable_csv(path)).f_n_std
+    assert [m["f_n_std"] for m in report["modes"]] == pytest.approx(expected, rel=1e-12)
