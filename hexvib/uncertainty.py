@@ -52,6 +52,7 @@ __all__ = [
     "TableParameter",
     "frequency_uncertainty",
     "monte_carlo",
+    "natural_frequencies_of",
     "propagate",
     "table_parameters",
     "with_parameters",
