@@ -18,7 +18,7 @@ import io
 import json
 import sys
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +26,7 @@ import numpy as np
 from modalid_datasets import dataset_path
 
 from hexvib import __version__
+from hexvib._cli_damping import add_damping_arguments, damping_options
 from hexvib._cli_milling import add_milling_parsers
 from hexvib._cli_update import register_update
 from hexvib.errors import HexvibError, HexvibInputError
@@ -33,9 +34,11 @@ from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import PlatformInertia
 from hexvib.modal import STATUS_CODES, ModeLabel, modal_analysis
 from hexvib.model import DOFS, PlatformModel
+from hexvib.pods import PodTables
 from hexvib.pose import Pose
 from hexvib.response import harmonic_response, response_to_load
 from hexvib.sweep import sweep_workspace
+from hexvib.uncertainty import frequency_uncertainty
 from modalid._cliargs import (
     CliParser,
     integer,
@@ -67,6 +70,8 @@ point_mm = real(low=-_MAX_POINT_MM, high=_MAX_POINT_MM, unit="mm")
 _UNITS_MODES = {
     "natural_frequencies": "Hz",
     "f_n": "Hz",
+    "f_n_std": "Hz (standard deviation from the pod table's k_t_std, hexvib.uncertainty; "
+               "absent without it)",
     "zeta": "1 (modal approximation phi^T C phi / (2 omega))",
     "zeta_state_space": "1 (from the complex eigenvalues)",
     "shape": "mass-normalised (phi^T M_V phi = 1); u_*: m per sqrt(kg), theta_*: rad per "
@@ -90,6 +95,9 @@ def add_model_arguments(parser: argparse.ArgumentParser, *, single_pose: bool = 
         parser.add_argument("--mass", type=MASS_KG, required=True, metavar="KG",
                             help="moving mass, platform plus payload [kg], within the "
                                  "geometry's payload range (paper: 40.6-90.6 kg)")
+        parser.add_argument("--pod-tables", type=Path, metavar="FILE",
+                            help="per-pod table CSV: the pod table CSV with a 'pod' column "
+                                 "(1-6), one table per pod (hexvib.pods); not with --pods")
         parser.add_argument("--allow-near-singular", action="store_true",
                             help="accept a pose whose pod-length error gain exceeds the "
                                  "singularity margin (docs/hexvib_singularity.md); default: "
@@ -140,6 +148,13 @@ class ModelInputs:
     inertia_of: Callable[[float], PlatformInertia]
     inertia_text: str
     files: tuple[Path, ...]
+    pod_tables: PodTables | None = None
+    pod_tables_path: Path | None = None
+
+
+def pods_of(args: argparse.Namespace, inputs: ModelInputs) -> PodTable | PodTables:
+    """The per-pod tables of ``--pod-tables`` if given, else the first ``--pods`` table."""
+    return inputs.pod_tables if inputs.pod_tables is not None else inputs.pods[0]
 
 
 def model_inputs(args: argparse.Namespace) -> ModelInputs:
@@ -212,10 +227,19 @@ def _single_model(args: argparse.Namespace) -> tuple[PlatformModel, ModelInputs]
     inputs = model_inputs(args)
     check_mass(args.mass, inputs.geometry)
     pose = Pose.from_mm_deg(*args.pose)
-    model = PlatformModel.at_pose(inputs.geometry, pose, inputs.pods[0],
+    if args.pod_tables is not None:
+        if args.pods is not None:
+            raise HexvibInputError("give --pods (one table for every pod) or --pod-tables "
+                                   "(one per pod), not both")
+        inputs = replace(inputs, files=(*inputs.files, args.pod_tables),
+                         pod_tables=PodTables.read_csv(args.pod_tables),
+                         pod_tables_path=args.pod_tables)
+    pods = pods_of(args, inputs)
+    model = PlatformModel.at_pose(inputs.geometry, pose, pods,
                                   inputs.inertia_of(args.mass), mass_form=args.mass_form,
                                   extrapolate=args.extrapolate,
-                                  allow_near_singular=args.allow_near_singular)
+                                  allow_near_singular=args.allow_near_singular,
+                                  **damping_options(args))
     return model, inputs
 
 
@@ -230,6 +254,8 @@ def _model_summary(model: PlatformModel, inputs: ModelInputs) -> dict[str, Any]:
         "mass_form": model.mass_form,
         "geometry": inputs.geometry.name,
         "pods": dict(inputs.pods[0].provenance).get("path", "paper Table 1"),
+        **({"pod_tables": str(inputs.pod_tables_path)} if inputs.pod_tables else {}),
+        "damping": model.damping_model,
         "pod_lengths": (model.pod_lengths / _MM).round(6).tolist(),
     }
 
@@ -242,9 +268,11 @@ def _run_modes(args: argparse.Namespace) -> int:
         report = _model_summary(model, inputs)
         assert modes.zeta_state_space is not None
         report["natural_frequencies"] = modes.f_n.tolist()
+        spread = frequency_uncertainty(model, pods_of(args, inputs))
         report["modes"] = [
             {
                 "f_n": float(modes.f_n[r]),
+                **({"f_n_std": float(spread.f_n_std[r])} if spread.parameters else {}),
                 "zeta": float(modes.zeta[r]),
                 "zeta_state_space": float(modes.zeta_state_space[r]),
                 "label": str(modes.labels[r]),
@@ -257,7 +285,7 @@ def _run_modes(args: argparse.Namespace) -> int:
         print(json.dumps(report, indent=2))
         return 0
     print(f"pose {model.pose.describe()}; mass {model.inertia.mass:g} kg ({inputs.inertia_text}); "
-          f"M_V form {model.mass_form}")
+          f"M_V form {model.mass_form}; {model.damping_model} damping")
     print("pod lengths [mm]: " + " ".join(f"{v / _MM:.2f}" for v in model.pod_lengths))
     print(f"{'mode':>4} {'f_n [Hz]':>10} {'zeta':>9} {'label':>10}  dominant energy share")
     for r in range(6):
@@ -273,6 +301,7 @@ def _register_modes(subparsers: Any) -> None:
         description="Undamped natural frequencies [Hz], damping ratios and mass-normalised "
                     "mode shapes of the platform at one pose.")
     add_model_arguments(parser)
+    add_damping_arguments(parser)
     parser.set_defaults(func=_run_modes)
 
 
@@ -320,7 +349,7 @@ def _run_harmonic(args: argparse.Namespace) -> int:
         print(json.dumps(report, indent=2))
         return 0
     print(f"pose {model.pose.describe()}; mass {model.inertia.mass:g} kg; "
-          f"{args.n} lines {args.fmin:g}-{args.fmax:g} Hz")
+          f"{args.n} lines {args.fmin:g}-{args.fmax:g} Hz; {model.damping_model} damping")
     for j, name in enumerate(DOFS):
         print(f"{name:>8}: peak {magnitude[j, peaks[j]]:.4g} {units[name]} at "
               f"{freq[peaks[j]]:.2f} Hz")
@@ -333,7 +362,8 @@ def _harmonic_csv(freq: np.ndarray, amplitudes: np.ndarray, args: argparse.Names
     buffer = io.StringIO()
     buffer.write(f"# hexvib harmonic: pose {list(args.pose)} (mm, deg), mass {args.mass} kg, "
                  f"force {list(args.force)} N at {list(args.point)} mm in {{P}}, moment "
-                 f"{list(args.moment)} N m; x(t) = Re(X exp(j omega t))\n")
+                 f"{list(args.moment)} N m; {args.damping} damping; "
+                 "x(t) = Re(X exp(j omega t))\n")
     writer = csv.writer(buffer, lineterminator="\n")
     header = ["freq [Hz]"]
     for name in DOFS:
@@ -355,6 +385,7 @@ def _register_harmonic(subparsers: Any) -> None:
         description="Complex amplitudes of the platform DOFs under a harmonic force at a "
                     "point of the platform and a moment, both in {P}.")
     add_model_arguments(parser)
+    add_damping_arguments(parser)
     parser.add_argument("--force", nargs=3, type=real(unit="N"), required=True,
                         metavar=("FX", "FY", "FZ"), help="force amplitude in {P} [N]")
     parser.add_argument("--moment", nargs=3, type=real(unit="N m"), default=[0.0, 0.0, 0.0],
@@ -539,7 +570,7 @@ def _run_main(args: argparse.Namespace) -> int:
                               settings=StudySettings(fast=args.fast,
                                                      extrapolate=args.extrapolate),
                               constant_pods=args.constant_pods, log=print,
-                              progress=_progress_bar())
+                              progress=_progress_bar(), damping=args.damping)
     print(f"done in {result.seconds:.1f} s: {len(result.campaign.tests)} pod tests "
           f"({len(result.campaign.failed)} failed); report: {result.folder / 'index.html'}")
     if not result.ok:
@@ -561,6 +592,9 @@ def _register_run(subparsers: Any) -> None:
                         help="coarser spindle-speed grid (25 rpm; resonance speeds are still "
                              "added) for a quick look")
     add_pod_range_arguments(parser)
+    parser.add_argument("--damping", choices=("viscous", "hysteretic"),
+                        help="platform damping model (hexvib.damping); default the manifest's "
+                             "[defaults] damping, else 'viscous' (the paper's)")
     parser.set_defaults(func=_run_main)
 
 COMMANDS: list[tuple[str, Callable[[Any], None]]] = [
