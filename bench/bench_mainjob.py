@@ -44,16 +44,12 @@ from hexvib import plot_milling
 from hexvib._cli_milling import _dynamics, _operation_condition
 from hexvib.cli import build_parser
 from hexvib.cli import main as hexvib_main
-from hexvib.machining import (
-    PAPER_CONFIGURATIONS,
-    PAPER_OPERATIONS,
-    chatter_limits,
-    safe_operation_map,
-    sweep_spindle_speed,
-)
+from hexvib.configurations import PAPER_CONFIGURATIONS, PAPER_OPERATIONS
 from hexvib.report import write_platform_data, write_platform_report
 from hexvib.report.figures import platform_figures
 from hexvib.run import bundled_manifest
+from hexvib.safemap import chatter_limits, safe_operation_map
+from hexvib.spindle import sweep_spindle_speed
 from hexvib.study import StudySettings, run_platform_study
 from modalid.campaign import run_campaign
 from modalid.io.results import write_campaign

@@ -12,17 +12,13 @@ import time
 
 import numpy as np
 
-from hexvib.machining import (
-    PlatformDynamics,
-    TableConfiguration,
-    chatter_limits,
-    paper_operations,
-    safe_operation_map,
-    sweep_spindle_speed,
-)
+from hexvib.configurations import TableConfiguration, paper_operations
+from hexvib.dynamics import PlatformDynamics
 from hexvib.milling import force_harmonics, harmonics_for_accuracy
 from hexvib.pose import Pose
 from hexvib.response import load_matrix
+from hexvib.safemap import chatter_limits, safe_operation_map
+from hexvib.spindle import sweep_spindle_speed
 
 
 def naive_seconds_per_speed(dynamics: PlatformDynamics, n_speeds: int = 200) -> float:
@@ -49,7 +45,8 @@ def naive_seconds_per_speed(dynamics: PlatformDynamics, n_speeds: int = 200) -> 
 def main() -> None:
     heights = np.linspace(710.0, 930.0, 6)
     masses = (40.6, 90.6)
-    configurations = [TableConfiguration(i, f"Z {z:g} mm, {m:g} kg", Pose.from_mm_deg(0, 0, z), m)
+    configurations = [TableConfiguration(number=i, label=f"Z {z:g} mm, {m:g} kg",
+                                         pose=Pose.from_mm_deg(0, 0, z), mass=m)
                       for i, (z, m) in enumerate((z, m) for z in heights for m in masses)]
     cuts = paper_operations()
     speeds = np.linspace(200.0, 20000.0, 20000)

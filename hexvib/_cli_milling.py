@@ -19,24 +19,15 @@ from typing import Any
 
 import numpy as np
 
+from hexvib.configurations import PAPER_CONFIGURATIONS, PAPER_OPERATIONS, TableConfiguration
+from hexvib.dynamics import PlatformDynamics
 from hexvib.errors import MillingInputError
-from hexvib.machining import (
-    DOF_UNITS,
-    PAPER_CONFIGURATIONS,
-    PAPER_OPERATIONS,
-    PlatformDynamics,
-    ResonanceTable,
-    SafeOperationMap,
-    SpindleSweep,
-    TableConfiguration,
-    chatter_limits,
-    resonance_table,
-    safe_operation_map,
-    sweep_spindle_speed,
-)
 from hexvib.milling import TI6AL4V_BUDAK_1996, MillingCondition, paper_condition
-from hexvib.model import DOFS
+from hexvib.model import DOF_UNITS, DOFS
 from hexvib.pose import Pose
+from hexvib.resonances import ResonanceTable, resonance_table
+from hexvib.safemap import SafeOperationMap, chatter_limits, safe_operation_map
+from hexvib.spindle import SpindleSweep, sweep_spindle_speed
 from modalid._cliargs import integer, output_folder, real, require_memory
 from modalid.io.atomic import atomic_output, atomic_write_text
 
@@ -79,8 +70,8 @@ def _configurations(args: argparse.Namespace) -> list[TableConfiguration]:
         if args.mass is None:
             raise MillingInputError("--pose needs --mass KG")
         mass = float(args.mass)
-        return [TableConfiguration(0, f"pose {list(args.pose)} mm/deg, {mass:g} kg",
-                                   Pose.from_mm_deg(*args.pose), mass)]
+        return [TableConfiguration(number=0, label=f"pose {list(args.pose)} mm/deg, {mass:g} kg",
+                                   pose=Pose.from_mm_deg(*args.pose), mass=mass)]
     if args.mass is not None:
         raise MillingInputError("--mass goes with --pose; --config takes Table 2's mass")
     _check_configurations([args.config])
@@ -318,8 +309,8 @@ def _run_map(args: argparse.Namespace) -> int:
                       if f"{c.operation.value}-{c.direction.value}" in wanted]
     if args.heights is not None:
         masses = args.masses or [40.6, 90.6]
-        configurations = [TableConfiguration(0, f"Z {z:g} mm, {m:g} kg",
-                                             Pose.from_mm_deg(0, 0, z), m)
+        configurations = [TableConfiguration(number=0, label=f"Z {z:g} mm, {m:g} kg",
+                                             pose=Pose.from_mm_deg(0, 0, z), mass=m)
                           for z in args.heights for m in masses]
     elif args.masses:
         raise MillingInputError("--masses needs --heights (Table 2 fixes the masses)")

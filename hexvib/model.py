@@ -22,10 +22,13 @@ from hexvib.kinematics import NEAR_SINGULAR_GAIN, SINGULAR_CONDITION, inverse_ki
 from hexvib.pose import Pose
 from modalid.podtable import PodTable
 
-__all__ = ["DOFS", "PlatformModel", "congruence"]
+__all__ = ["DOFS", "DOF_UNITS", "PlatformModel", "congruence"]
 
 DOFS = ("u_x", "u_y", "u_z", "theta_x", "theta_y", "theta_z")
 """Order of the platform DOFs in every 6-vector and 6x6 matrix of :mod:`hexvib`."""
+
+DOF_UNITS = ("m", "m", "m", "rad", "rad", "rad")
+"""SI unit of each DOF in :data:`DOFS`."""
 
 
 def congruence(inv_jacobian: NDArray[np.float64], diagonal: NDArray[np.float64]) -> Any:

@@ -2,7 +2,7 @@
 
 Each function builds a ``matplotlib.figure.Figure`` (no pyplot state, matplotlib imported
 inside the functions) and returns it; the data come from :mod:`hexvib.milling`,
-:mod:`hexvib.machining` and :mod:`hexvib.chatter`.
+:mod:`hexvib.spindle`, :mod:`hexvib.safemap` and :mod:`hexvib.chatter`.
 """
 
 from __future__ import annotations
@@ -16,8 +16,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hexvib.chatter import StabilityLobes
-from hexvib.machining import SafeOperationMap, SpindleSweep
 from hexvib.milling import MillingCondition, cutting_forces, force_harmonics
+from hexvib.safemap import SafeOperationMap
+from hexvib.spindle import SpindleSweep
 from modalid.report.render import RenderedFigure, active_renderer
 
 if TYPE_CHECKING:

@@ -17,10 +17,10 @@ and computes everything the platform report shows, with no plotting and no file 
    Table 4 analogue, both on the paper's 1 Hz grid (how the paper's values behave) and with
    the resolved peaks. A DOF the load does not excite (its amplitude below 1e-10 of the
    largest, round-off) is given amplitude 0 and no peak frequency.
-4. **Milling** (:mod:`hexvib.machining`): the four cuts over 200-20000 rpm (plus every
-   resonance speed), the resonance table (Table 5 analogue), vibration ranges (Table 6
-   analogue), chatter limits at the tool point and the safe-operation map for an amplitude
-   limit.
+4. **Milling** (:mod:`hexvib.spindle`, :mod:`hexvib.resonances`, :mod:`hexvib.safemap`): the
+   four cuts over 200-20000 rpm (plus every resonance speed), the resonance table (Table 5
+   analogue), vibration ranges (Table 6 analogue), chatter limits at the tool point and the
+   safe-operation map for an amplitude limit.
 5. **Comparison** with the paper's Tables 3-6 (:data:`PAPER_TABLES`, copied from the paper
    into ``hexvib/data/paper_tables.csv`` with a source column): paper value, ours, deviation.
 
@@ -63,27 +63,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hexvib.chatter import StabilityLobes
+from hexvib.configurations import PAPER_CONFIGURATIONS, PAPER_OPERATIONS, TableConfiguration
+from hexvib.dynamics import PlatformDynamics
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import MassForm, PlatformInertia
 from hexvib.kinematics import pod_kinematics
-from hexvib.machining import (
-    PAPER_CONFIGURATIONS,
-    PAPER_OPERATIONS,
-    PlatformDynamics,
-    ResonanceTable,
-    SafeOperationMap,
-    SpindleSweep,
-    TableConfiguration,
-    chatter_limits,
-    resonance_table,
-    safe_operation_map,
-    sweep_spindle_speed,
-)
 from hexvib.milling import MillingCondition, paper_condition
 from hexvib.modal import ModalResult, modal_analysis
 from hexvib.model import DOFS, PlatformModel
 from hexvib.pose import Pose
+from hexvib.resonances import ResonanceTable, resonance_table
 from hexvib.response import harmonic_response, load_matrix
+from hexvib.safemap import SafeOperationMap, chatter_limits, safe_operation_map
+from hexvib.spindle import SpindleSweep, sweep_spindle_speed
 from hexvib.sweep import FrequencyMap, sweep_workspace
 from modalid.frf import FRF
 from modalid.podtable import PodTable

@@ -16,12 +16,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hexvib.chatter import StabilityLobes
+from hexvib.configurations import TableConfiguration
 from hexvib.geometry import HexapodGeometry
-from hexvib.machining import SpindleSweep, TableConfiguration
 from hexvib.modal import ModalResult
 from hexvib.model import DOFS
 from hexvib.plot_milling import one_configuration
 from hexvib.report.tables import _MICRO, _MM, _bands
+from hexvib.spindle import SpindleSweep
 from hexvib.study import HarmonicStudy, PlatformStudy
 from hexvib.sweep import FrequencyMap
 from modalid.plot import plot_pod_table

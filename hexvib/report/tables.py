@@ -12,9 +12,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from hexvib.machining import DOF_UNITS
 from hexvib.modal import STATUS_CODES, ModeLabel
-from hexvib.model import DOFS
+from hexvib.model import DOF_UNITS, DOFS
 from hexvib.study import PlatformStudy
 
 UFF_NAME = "harmonic_frf.uff"

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from hexvib.cli import main
+from hexvib.configurations import PAPER_CONFIGURATIONS
 from hexvib.geometry import HexapodGeometry
 from hexvib.kinematics import pod_kinematics
-from hexvib.machining import PAPER_CONFIGURATIONS
 from hexvib.modal import modal_analysis
 from hexvib.model import PlatformModel
 from hexvib.pose import Pose

@@ -1,26 +1,28 @@
-"""Platform vibration under milling forces (hexvib.machining) against closed forms."""
+"""Platform vibration under milling forces (spindle, resonances, safemap) vs closed forms."""
 
 import numpy as np
 import pytest
 
+from hexvib.configurations import PAPER_CONFIGURATIONS, TableConfiguration, paper_operations
+from hexvib.dynamics import PlatformDynamics
 from hexvib.errors import MillingInputError, WorkspaceError
 from hexvib.inertia import PlatformInertia
-from hexvib.machining import (
-    PAPER_CONFIGURATIONS,
-    PlatformDynamics,
-    TableConfiguration,
-    chatter_limits,
-    paper_operations,
-    resonance_table,
-    safe_operation_map,
-    spindle_speed_grid,
-    steady_state_response,
-    sweep_spindle_speed,
-    tool_point_receptance,
-)
 from hexvib.milling import force_harmonics, paper_condition
 from hexvib.model import PlatformModel
 from hexvib.pose import Pose
+from hexvib.resonances import ResonanceTable, resonance_table
+from hexvib.safemap import (
+    SafeOperationMap,
+    chatter_limits,
+    safe_operation_map,
+    tool_point_receptance,
+)
+from hexvib.spindle import (
+    MachiningResponse,
+    spindle_speed_grid,
+    steady_state_response,
+    sweep_spindle_speed,
+)
 
 MASS = np.array([50.0, 50.0, 50.0, 2.0, 2.0, 2.0])  # kg, kg m^2
 F_N = np.array([100.0, 130.0, 170.0, 310.0, 370.0, 430.0])  # Hz, one per DOF
@@ -177,6 +179,48 @@ def test_safe_map_masks_and_bands(decoupled):
                                   expected & (np.array([4e-3, 1e-3])[None, :, None] < lim))
 
 
+def test_results_are_frozen_validated_and_keyword_only(decoupled):
+    cuts = [paper_condition("roughing", "up"), paper_condition("finishing", "up")]
+    sweep = sweep_spindle_speed(decoupled, cuts, (200.0, 2000.0, 50.0))
+    safe_map = safe_operation_map(sweep, limit=1e-5)
+    table = resonance_table(decoupled, cuts, (200.0, 2000.0))
+    response = steady_state_response(decoupled, cuts[0], 2100.0, n_harmonics=5)
+    arrays = [safe_map.forced_safe, safe_map.axial_depth, table.peak, table.mode,
+              table.tooth_frequency, response.time, response.displacement, response.harmonics,
+              sweep.peak_to_peak, sweep.spindle_speed_rpm]
+    for array in arrays[:-2]:
+        assert not array.flags.writeable
+    for array in arrays[-2:]:
+        with pytest.raises(ValueError, match="read-only"):
+            array[...] = 0
+    fields = {"sweep": sweep, "limit": 1e-5, "rotation_limit": None,
+              "forced_safe": safe_map.forced_safe, "chatter_limit": None,
+              "axial_depth": np.zeros(2)}
+    with pytest.raises(TypeError):
+        SafeOperationMap(*fields.values())
+    with pytest.raises(MillingInputError, match="forced_safe must have shape"):
+        SafeOperationMap(**{**fields, "forced_safe": safe_map.forced_safe[:, :1]})
+    with pytest.raises(MillingInputError, match="amplitude limit"):
+        SafeOperationMap(**{**fields, "limit": 0.0})
+    with pytest.raises(MillingInputError, match="chatter_limit holds 1 NaN"):
+        bad = np.full(safe_map.forced_safe.shape, np.inf)
+        bad[0, 0, 0] = np.nan
+        SafeOperationMap(**{**fields, "chatter_limit": bad, "axial_depth": [4e-3, 1e-3]})
+    rows = {name: getattr(table, name) for name in table.__dataclass_fields__}
+    with pytest.raises(MillingInputError, match="peak must have shape"):
+        ResonanceTable(**{**rows, "peak": table.peak[:, :1]})
+    with pytest.raises(MillingInputError, match="tooth_frequency holds 1 NaN"):
+        ResonanceTable(**{**rows, "tooth_frequency": np.r_[np.nan, table.tooth_frequency[1:]]})
+    with pytest.raises(MillingInputError, match="configuration indices"):
+        ResonanceTable(**{**rows, "configuration": table.configuration + 1})
+    with pytest.raises(MillingInputError, match="displacement must have shape"):
+        MachiningResponse(spindle_speed_rpm=2100.0, tooth_frequency=105.0,
+                          time=response.time, displacement=response.displacement[:, 1:],
+                          harmonics=response.harmonics)
+    with pytest.raises(MillingInputError, match="moving mass"):
+        TableConfiguration(number=1, label="no mass", pose=Pose.from_mm_deg(0, 0, 820), mass=0.0)
+
+
 def test_paper_configurations_follow_section_7_trends():
     # Section 7: the lowest vibrations occur at the bottommost position in finishing, the
     # largest at the upmost position with the maximum payload in roughing; the lowest
@@ -204,7 +248,8 @@ def test_bad_inputs():
     with pytest.raises(MillingInputError, match="start"):
         spindle_speed_grid(-10.0, 5000.0, 10.0)
     with pytest.raises(WorkspaceError):
-        TableConfiguration(0, "too high", Pose.from_mm_deg(0, 0, 1200), 40.6).model()
+        TableConfiguration(number=0, label="too high", pose=Pose.from_mm_deg(0, 0, 1200),
+                           mass=40.6).model()
     dyn = PlatformDynamics.from_configuration(PAPER_CONFIGURATIONS[0])
     with pytest.raises(MillingInputError, match="spindle speed"):
         steady_state_response(dyn, paper_condition("roughing", "up"), 0.0)

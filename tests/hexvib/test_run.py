@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from hexvib.cli import main
-from hexvib.machining import PAPER_CONFIGURATIONS
+from hexvib.configurations import PAPER_CONFIGURATIONS
 from hexvib.report import write_platform_data
 from hexvib.run import bundled_manifest, run_main_job
 from hexvib.study import MillingSettings, StudySettings, WorkspaceGrid

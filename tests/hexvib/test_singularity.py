@@ -8,6 +8,7 @@ from scipy.optimize import brentq, least_squares
 from scipy.spatial.transform import Rotation
 
 from hexvib import cli
+from hexvib.configurations import PAPER_CONFIGURATIONS
 from hexvib.errors import NearSingularPoseError, SingularPoseError, WorkspaceError
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import PlatformInertia
@@ -19,7 +20,6 @@ from hexvib.kinematics import (
     length_scale,
     pod_kinematics,
 )
-from hexvib.machining import PAPER_CONFIGURATIONS
 from hexvib.modal import STATUS_CODES, modal_sweep
 from hexvib.model import PlatformModel
 from hexvib.pose import Pose

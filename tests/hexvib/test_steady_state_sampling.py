@@ -3,16 +3,16 @@
 import numpy as np
 import pytest
 
-from hexvib.machining import (
-    PAPER_CONFIGURATIONS,
+from hexvib.configurations import PAPER_CONFIGURATIONS
+from hexvib.dynamics import PlatformDynamics
+from hexvib.milling import paper_condition
+from hexvib.spindle import (
     SAMPLING_RTOL,
-    PlatformDynamics,
     _ranges,
     _samples_needed,
     steady_state_response,
     sweep_spindle_speed,
 )
-from hexvib.milling import paper_condition
 
 N_REFERENCE = 400  # harmonics of the reference series
 DENSE = 1 << 17  # samples a period for the reference: pi^2 k^2 / (2 N^2) < 5e-5 at k = 400

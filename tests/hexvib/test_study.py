@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hexvib.configurations import PAPER_CONFIGURATIONS
 from hexvib.geometry import HexapodGeometry
-from hexvib.machining import PAPER_CONFIGURATIONS
 from hexvib.modal import modal_analysis
 from hexvib.model import DOFS, PlatformModel
 from hexvib.pose import Pose
