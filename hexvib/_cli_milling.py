@@ -30,15 +30,15 @@ from hexvib.safemap import SafeOperationMap, chatter_limits, safe_operation_map
 from hexvib.spindle import SpindleSweep, sweep_spindle_speed
 from modalid._cliargs import integer, output_folder, real, require_memory
 from modalid.io.atomic import atomic_output, atomic_write_text
+from modalid.units import MM
 
 __all__ = ["add_milling_parsers"]
 
-_MM = 1e-3
 _DEFAULT_LIMIT = 10e-6
 _BYTES_PER_SPEED = 4096  # per spindle speed, configuration and cut: harmonics, amplitudes,
 #                          chatter limit and CSV row, an upper estimate
 _CONFIGURATIONS_HELP = "\n".join(
-    f"{c.number} = Z {c.height / _MM:g} mm, {c.mass:g} kg ({c.label.split(',')[0]})"
+    f"{c.number} = Z {c.height / MM:g} mm, {c.mass:g} kg ({c.label.split(',')[0]})"
     for c in PAPER_CONFIGURATIONS)
 
 
@@ -109,7 +109,7 @@ def _dynamics(args: argparse.Namespace, configurations: list[TableConfiguration]
     for configuration in configurations:
         option = "--mass" if configuration.number == 0 else f"configuration {configuration.number}"
         check_mass(configuration.mass, inputs.geometry, option)
-    point = None if args.tool_point is None else np.asarray(args.tool_point) * _MM
+    point = None if args.tool_point is None else np.asarray(args.tool_point) * MM
     dynamics = []
     first_error: WorkspaceError | ExtrapolationError | None = None
     for configuration in configurations:
@@ -162,8 +162,8 @@ def _resonance_rows(table: ResonanceTable, op: int, threshold: float) -> list[di
         rows.append({
             "configuration": table.configurations[table.configuration[i]],
             "mode": int(table.mode[i]) + 1,
-            "natural_frequency": float(table.natural_frequency[i]),
-            "damping_ratio": float(table.damping_ratio[i]),
+            "natural_frequency": float(table.f_d[i]),
+            "damping_ratio": float(table.zeta[i]),
             "harmonic": int(table.harmonic[i]),
             "tooth_frequency": float(table.tooth_frequency[i]),
             "spindle_speed": float(table.spindle_speed_rpm[i]),
@@ -201,8 +201,8 @@ def _run_milling(args: argparse.Namespace) -> int:
                                  "k_r": condition.coefficients.k_r,
                                  "k_a": condition.coefficients.k_a,
                                  "source": condition.coefficients.source},
-        "natural_frequencies": sweep.natural_frequencies[0].tolist(),
-        "damping_ratios": sweep.damping_ratios[0].tolist(),
+        "natural_frequencies": sweep.f_d[0].tolist(),
+        "damping_ratios": sweep.zeta[0].tolist(),
         "force_harmonics": sweep.force_harmonics[0],
         "n_speeds": int(sweep.spindle_speed_rpm.size),
         "max_amplitude": {name: {"amplitude": float(sweep.amplitude[0, 0, d, worst[d]]),
@@ -232,8 +232,8 @@ def _run_milling(args: argparse.Namespace) -> int:
         _write(json.dumps(report, indent=2))
         return 0
     _write(f"{report['configuration']}; {report['operation']} "
-           f"(a = {condition.axial_depth / _MM:g} mm, f_z = "
-           f"{condition.feed_per_tooth / _MM:g} mm, Z = {condition.n_teeth}); "
+           f"(a = {condition.axial_depth / MM:g} mm, f_z = "
+           f"{condition.feed_per_tooth / MM:g} mm, Z = {condition.n_teeth}); "
            f"{report['n_speeds']} speeds {args.rpm[0]:g}-{args.rpm[1]:g} rpm")
     _write("natural frequencies [Hz]: " + " ".join(f"{f:.1f}" for f in
                                                     report["natural_frequencies"]))
@@ -244,8 +244,8 @@ def _run_milling(args: argparse.Namespace) -> int:
     _write(f"{len(report['resonances'])} resonances k f = f_n (excited DOFs >= 5 % of the "
            "DOF's largest modal peak)")
     if critical is not None:
-        _write(f"chatter: absolute stable depth {critical / _MM:.4g} mm at the tool point "
-               f"(cut a = {condition.axial_depth / _MM:g} mm)")
+        _write(f"chatter: absolute stable depth {critical / MM:.4g} mm at the tool point "
+               f"(cut a = {condition.axial_depth / MM:g} mm)")
     if args.output is not None:
         _write(f"wrote {args.output}")
     return 0
@@ -337,7 +337,7 @@ def _run_map(args: argparse.Namespace) -> int:
     forced_fraction = safe_map.safe_fraction(include_chatter=False)
     report: dict[str, Any] = {
         "configurations": [{"label": d.label, "height": d.height, "mass": d.mass,
-                            "natural_frequencies": d.natural_frequencies.tolist()}
+                            "natural_frequencies": d.f_d.tolist()}
                            for d in dynamics],
         "operations": list(sweep.operations),
         "cutting_coefficients_source": TI6AL4V_BUDAK_1996.source,

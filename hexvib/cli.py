@@ -48,12 +48,12 @@ from modalid.errors import ModalidError
 from modalid.io.atomic import atomic_write_text
 from modalid.io.podtable import read_podtable_csv
 from modalid.podtable import PodTable
+from modalid.units import DEG, MM, PER_DEG, PER_MM
 
 __all__ = ["COMMANDS", "MASS_KG", "ModelInputs", "add_model_arguments",
            "add_pod_range_arguments", "build_parser", "check_mass", "main", "model_inputs",
            "point_mm"]
 
-_MM = 1e-3
 _MAX_POINT_MM = 1e4  # a load / tool point 10 m from {P} is a unit slip (mm), not the table
 _BYTES_PER_LINE = 4096  # harmonic: 6x6 complex FRF, amplitudes and CSV text per line, upper
 _BYTES_PER_POSE = 4096  # sweep: 6x6 matrices, eigen-solution and CSV row per grid point, upper
@@ -230,7 +230,7 @@ def _model_summary(model: PlatformModel, inputs: ModelInputs) -> dict[str, Any]:
         "mass_form": model.mass_form,
         "geometry": inputs.geometry.name,
         "pods": dict(inputs.pods[0].provenance).get("path", "paper Table 1"),
-        "pod_lengths": (model.pod_lengths / _MM).round(6).tolist(),
+        "pod_lengths": (model.pod_lengths / MM).round(6).tolist(),
     }
 
 
@@ -258,7 +258,7 @@ def _run_modes(args: argparse.Namespace) -> int:
         return 0
     print(f"pose {model.pose.describe()}; mass {model.inertia.mass:g} kg ({inputs.inertia_text}); "
           f"M_V form {model.mass_form}")
-    print("pod lengths [mm]: " + " ".join(f"{v / _MM:.2f}" for v in model.pod_lengths))
+    print("pod lengths [mm]: " + " ".join(f"{v / MM:.2f}" for v in model.pod_lengths))
     print(f"{'mode':>4} {'f_n [Hz]':>10} {'zeta':>9} {'label':>10}  dominant energy share")
     for r in range(6):
         share = float(np.max(modes.energy[r]))
@@ -283,7 +283,7 @@ def _run_harmonic(args: argparse.Namespace) -> int:
     require_memory(args.n, _BYTES_PER_LINE, "frequency lines (--n)", HexvibInputError)
     model, inputs = _single_model(args)
     freq = np.linspace(args.fmin, args.fmax, args.n)
-    point = np.asarray(args.point, dtype=np.float64) * _MM
+    point = np.asarray(args.point, dtype=np.float64) * MM
     amplitudes = response_to_load(model, freq, args.force, args.moment, point)
     if not np.all(np.isfinite(amplitudes)):
         raise HexvibInputError(
@@ -396,10 +396,9 @@ def _run_sweep(args: argparse.Namespace) -> int:
     for mass in masses:
         check_mass(float(mass), geometry)
     z_default = 0.5 * sum(geometry.stroke_z)
-    deg = np.pi / 180.0
-    x, y = _range(args.x, 0.0, _MM), _range(args.y, 0.0, _MM)
-    z = _range(args.z, z_default / _MM, _MM)
-    rx, ry, rz = (_range(values, 0.0, deg) for values in (args.rx, args.ry, args.rz))
+    x, y = _range(args.x, 0.0, MM), _range(args.y, 0.0, MM)
+    z = _range(args.z, z_default / MM, MM)
+    rx, ry, rz = (_range(values, 0.0, DEG) for values in (args.rx, args.ry, args.rz))
     n_points = float(np.prod([axis.size for axis in (x, y, z, rx, ry, rz)], dtype=float))
     require_memory(n_points * masses.size * len(inputs.pods), _BYTES_PER_POSE,
                    "grid points (--x ... --rz, --mass, --pods)", HexvibInputError)
@@ -474,7 +473,7 @@ def _sweep_csv(result: Any) -> str:
     header += [f"f_{r + 1} [Hz]" for r in range(6)] + [f"label_{r + 1}" for r in range(6)]
     header += [f"zeta_{r + 1} [1]" for r in range(6)]
     writer.writerow(header)
-    scales = [1.0, 1.0, 1e3, 1e3, 1e3, 180 / np.pi, 180 / np.pi, 180 / np.pi]
+    scales = [1.0, 1.0, PER_MM, PER_MM, PER_MM, PER_DEG, PER_DEG, PER_DEG]
     for index in np.ndindex(result.status.shape):
         coordinates = [float(axis[i]) * s for axis, i, s in
                        zip(result.axes, index, scales, strict=True)]

@@ -92,12 +92,12 @@ class PlatformDynamics:
                               tool_point=tool_point, label=configuration.label)
 
     @property
-    def natural_frequencies(self) -> NDArray[np.float64]:
+    def f_d(self) -> NDArray[np.float64]:
         """Damped natural frequencies ``Im lambda / 2 pi`` of the 6 modes [Hz], ascending."""
         return self._upper_poles().imag / (2.0 * np.pi)
 
     @property
-    def damping_ratios(self) -> NDArray[np.float64]:
+    def zeta(self) -> NDArray[np.float64]:
         """``-Re lambda / |lambda|`` of the 6 modes [1], in the order of the frequencies."""
         poles = self._upper_poles()
         return -poles.real / np.abs(poles)

@@ -56,12 +56,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from hexvib.errors import HexvibInputError
 from modalid.errors import InputFileError
+from modalid.units import MM
 
 __all__ = ["PAPER_GEOMETRY_FILE", "HexapodGeometry", "pair_joints"]
 
 PAPER_GEOMETRY_FILE = Path(__file__).parent / "data" / "paper_geometry.toml"
 
-_MM = 1e-3
 
 
 def pair_joints(
@@ -256,7 +256,7 @@ class HexapodGeometry:
             ):
                 if key in limits:
                     low, high = _limits(limits[key], key, "mm")
-                    fields[field_name] = (low * _MM, high * _MM)
+                    fields[field_name] = (low * MM, high * MM)
             if "payload_mass_kg" in limits:
                 fields["payload_mass_range"] = _limits(
                     limits["payload_mass_kg"], "payload_mass_kg", "kg"
@@ -283,9 +283,9 @@ class HexapodGeometry:
                     base_pair_centres=base[2], base_z=base[3],
                     platform_radius=platform[0], platform_pair_separation=platform[1],
                     platform_pair_centres=platform[2], platform_z=platform[3],
-                    pod_length_range=(pod_length[0] * _MM, pod_length[1] * _MM), **fields,
+                    pod_length_range=(pod_length[0] * MM, pod_length[1] * MM), **fields,
                 )
-            return cls(base, platform, (pod_length[0] * _MM, pod_length[1] * _MM), **fields)
+            return cls(base, platform, (pod_length[0] * MM, pod_length[1] * MM), **fields)
         except KeyError as err:
             raise InputFileError(path, f"missing key {err.args[0]!r}") from err
         except (HexvibInputError, TypeError, ValueError) as err:
@@ -327,13 +327,13 @@ class HexapodGeometry:
         """Plain-dict form in file units (mm, kg), with explicit joints, for JSON output."""
         return {
             "name": self.name,
-            "base": {"joints_mm": (self.base_joints / _MM).round(9).tolist()},
-            "platform": {"joints_mm": (self.platform_joints / _MM).round(9).tolist()},
+            "base": {"joints_mm": (self.base_joints / MM).round(9).tolist()},
+            "platform": {"joints_mm": (self.platform_joints / MM).round(9).tolist()},
             "limits": {
-                "pod_length_mm": [v / _MM for v in self.pod_length_range],
-                "stroke_x_mm": [v / _MM for v in self.stroke_x],
-                "stroke_y_mm": [v / _MM for v in self.stroke_y],
-                "stroke_z_mm": [v / _MM for v in self.stroke_z],
+                "pod_length_mm": [v / MM for v in self.pod_length_range],
+                "stroke_x_mm": [v / MM for v in self.stroke_x],
+                "stroke_y_mm": [v / MM for v in self.stroke_y],
+                "stroke_z_mm": [v / MM for v in self.stroke_z],
                 "payload_mass_kg": list(self.payload_mass_range),
                 **{key: float(np.rad2deg(limit)) for key, limit in (
                     ("universal_joint_angle_deg", self.universal_joint_limit),
@@ -357,12 +357,12 @@ def _joints_from(
         if joints.shape != (6, 3):
             raise HexvibInputError(f"[{name}] joints_mm must be 6 rows of [x, y, z], "
                                    f"got shape {joints.shape}")
-        return joints * _MM
+        return joints * MM
     known = {"radius_mm", "pair_separation_deg", "pair_centres_deg", "z_mm"}
     unknown = set(section) - known
     if unknown:
         raise HexvibInputError(f"unknown key(s) in [{name}]: {', '.join(sorted(unknown))}")
-    radius = float(section["radius_mm"]) * _MM
+    radius = float(section["radius_mm"]) * MM
     if not np.isfinite(radius) or radius <= 0:
         raise HexvibInputError(f"[{name}] radius_mm must be > 0, got {section['radius_mm']!r}")
     centres = np.deg2rad(np.asarray(section["pair_centres_deg"], dtype=np.float64))
@@ -372,5 +372,5 @@ def _joints_from(
         radius,
         float(np.deg2rad(float(section["pair_separation_deg"]))),
         centres,
-        float(section.get("z_mm", 0.0)) * _MM,
+        float(section.get("z_mm", 0.0)) * MM,
     )

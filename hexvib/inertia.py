@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hexvib.errors import HexvibInputError
+from modalid.units import PER_MM
 
 __all__ = [
     "PAPER_PAYLOAD_SURFACE_Z",
@@ -228,7 +229,7 @@ class PlatformInertia:
         cube = cls.cube(payload, on_surface_z=PAPER_PAYLOAD_SURFACE_Z)
         return cls.combine(platform, cube,
                            description=f"{platform.description} + steel {cube.description} "
-                           f"on z={PAPER_PAYLOAD_SURFACE_Z * 1e3:g} mm")
+                           f"on z={PAPER_PAYLOAD_SURFACE_Z * PER_MM:g} mm")
 
     def scaled_to(self, mass_kg: float) -> PlatformInertia:
         """The same body with every mass element scaled to total ``mass_kg`` [kg]."""

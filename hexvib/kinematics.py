@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 from hexvib.errors import NearSingularPoseError, SingularPoseError, WorkspaceError
 from hexvib.geometry import HexapodGeometry
 from hexvib.pose import Pose
+from modalid.units import MM
 
 __all__ = [
     "NEAR_SINGULAR_GAIN",
@@ -61,7 +62,6 @@ error of 1 % of the mean pod length moves the platform (``|dx~|``, module docstr
 than 10 % of it, to first order; derivation and the equivalent condition numbers in
 ``docs/hexvib_singularity.md``."""
 
-_MM = 1e-3
 
 
 @dataclass(frozen=True, slots=True)
@@ -151,8 +151,8 @@ def check_workspace(
     pose_index, pod = tuple(int(i) for i in index[:-1]), int(index[-1]) + 1
     length = float(lengths[index])
     raise WorkspaceError(
-        f"pod {pod} length {length / _MM:.2f} mm is outside the allowed range "
-        f"{low / _MM:.1f}-{high / _MM:.1f} mm at {_describe(pose, pose_index)}",
+        f"pod {pod} length {length / MM:.2f} mm is outside the allowed range "
+        f"{low / MM:.1f}-{high / MM:.1f} mm at {_describe(pose, pose_index)}",
         pod=pod,
         length=length,
     )

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from modalid.frf import FRF, FRFQuantity
 from modalid.plot import frf_unit
-from modalid.units import Quantity
+from modalid.units import PER_DEG, PER_MICRO, PER_MM, Quantity
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -44,7 +44,6 @@ DOF_NAMES = ("u_x", "u_y", "u_z", "theta_x", "theta_y", "theta_z")
 _DOF_TEXT = {"u_x": "$u_x$", "u_y": "$u_y$", "u_z": "$u_z$", "theta_x": r"$\theta_x$",
              "theta_y": r"$\theta_y$", "theta_z": r"$\theta_z$"}
 _ANGULAR = (Quantity.ANGLE, Quantity.ANGULAR_VELOCITY, Quantity.ANGULAR_ACCELERATION)
-_MICRO = 1e6
 _STYLES = ("-", "--", ":")  # equal curves (x and y modes of a symmetric pose) stay visible
 LOG_DECADES = 6
 """Decades shown below the peak on the logarithmic amplitude axes of harmonic responses."""
@@ -64,7 +63,7 @@ def plot_frequency_map(
     mode_labels: ArrayLike | None = None,
     x_label: str = "platform height Z",
     x_unit: str = "mm",
-    x_scale: float = 1e3,
+    x_scale: float = PER_MM,
     reference: tuple[ArrayLike, ArrayLike] | None = None,
     reference_label: str = "paper",
     marked: ArrayLike | None = None,
@@ -161,7 +160,7 @@ def plot_workspace_map(
     x_label: str = "X",
     y_label: str = "Y",
     xy_unit: str = "mm",
-    xy_scale: float = 1e3,
+    xy_scale: float = PER_MM,
     value_label: str = "lowest natural frequency",
     value_unit: str = "Hz",
     levels: int | ArrayLike = 8,
@@ -335,7 +334,6 @@ def plot_mode_shape(
         radius = float(np.max(np.linalg.norm(joints[:, :2] - centre[:2], axis=1)))
         scale = 0.25 * radius / largest if largest > 0 else 1.0
     moved = mode_shape_points(joints, motion * scale, origin=centre)
-    mm = 1e3
     shapes = [(joints, "0.6", "--", "undeformed"), (moved, "tab:red", "-", "mode shape")]
     if view == "3d":
         projections = [(0, 1, 2)]
@@ -356,20 +354,20 @@ def plot_mode_shape(
     fig = axes[0].figure
     names = "XYZ"
     for axis, dims in zip(axes, projections, strict=True):
-        ring = _ring(base) * mm
+        ring = _ring(base) * PER_MM
         axis.plot(*(ring[:, d] for d in dims), color="k", lw=1.5, label="base")
         for points, colour, style, label in shapes:
-            ring = _ring(points) * mm
+            ring = _ring(points) * PER_MM
             axis.plot(*(ring[:, d] for d in dims), color=colour, ls=style, lw=2.0,
                       label=f"platform, {label}")
             for i in range(6):
-                pod = np.vstack([base[i], points[i]]) * mm
+                pod = np.vstack([base[i], points[i]]) * PER_MM
                 axis.plot(*(pod[:, d] for d in dims), color=colour, ls=style, lw=1.0)
         axis.set_xlabel(f"{names[dims[0]]} [mm]")
         axis.set_ylabel(f"{names[dims[1]]} [mm]")
         if len(dims) == 3:
             axis.set_zlabel(f"{names[dims[2]]} [mm]")
-            span = np.ptp(np.vstack([base, joints, moved]) * mm, axis=0)
+            span = np.ptp(np.vstack([base, joints, moved]) * PER_MM, axis=0)
             axis.set_box_aspect(np.maximum(span, 0.2 * span.max()))
         else:
             axis.set_aspect("equal", adjustable="datalim")
@@ -519,7 +517,7 @@ def plot_harmonic_response(
             raise ValueError(f"load has {amplitudes.size} components for "
                              f"{receptance.n_inputs} FRF inputs")
         response = np.einsum("oik,i->ok", receptance.values, amplitudes)
-        factor = _MICRO
+        factor = PER_MICRO
     angular = np.array([ch.quantity in _ANGULAR for ch in receptance.outputs])
     groups = [(~angular, "translation", "µm"), (angular, "rotation", "µrad")]
     groups = [g for g in groups if np.any(g[0])]
@@ -569,10 +567,10 @@ def plot_safe_operation_map(
     x_scale: float = 1.0,
     y_label: str = "platform height Z",
     y_unit: str = "mm",
-    y_scale: float = 1e3,
+    y_scale: float = PER_MM,
     amplitude_label: str = "vibration amplitude",
     amplitude_unit: str = "µm",
-    amplitude_scale: float = _MICRO,
+    amplitude_scale: float = PER_MICRO,
     log: bool = False,
     ax: Axes | None = None,
     title: str | None = None,
@@ -655,7 +653,7 @@ def plot_vibration_ranges(
     x_scale: float = 1.0,
     amplitude_label: str = "vibration amplitude",
     amplitude_unit: str = "µm",
-    amplitude_scale: float = _MICRO,
+    amplitude_scale: float = PER_MICRO,
     log: bool = False,
     ax: Axes | None = None,
     title: str | None = None,
@@ -726,7 +724,7 @@ def plot_stability_lobes(
     speeds: ArrayLike | None = None,
     operating: tuple[ArrayLike, ArrayLike] | None = None,
     depth_unit: str = "mm",
-    depth_scale: float = 1e3,
+    depth_scale: float = PER_MM,
     ax: Axes | None = None,
     title: str | None = None,
 ) -> Figure:
@@ -794,10 +792,10 @@ def plot_stability_lobes(
 
 
 # -- adapters ----------------------------------------------------------------------------------
-_AXIS_DISPLAY = {"x": ("X", "mm", 1e3), "y": ("Y", "mm", 1e3), "z": ("platform height Z", "mm",
-                 1e3), "mass": ("moving mass", "kg", 1.0), "rx": ("angle about x", "deg",
-                 180 / np.pi), "ry": ("angle about y", "deg", 180 / np.pi),
-                 "rz": ("angle about z", "deg", 180 / np.pi), "pods": ("pod table", "index", 1.0)}
+_AXIS_DISPLAY = {"x": ("X", "mm", PER_MM), "y": ("Y", "mm", PER_MM),
+                 "z": ("platform height Z", "mm", PER_MM), "mass": ("moving mass", "kg", 1.0),
+                 "rx": ("angle about x", "deg", PER_DEG), "ry": ("angle about y", "deg", PER_DEG),
+                 "rz": ("angle about z", "deg", PER_DEG), "pods": ("pod table", "index", 1.0)}
 
 
 def plot_sweep(

@@ -20,6 +20,7 @@ from hexvib.milling import MillingCondition, cutting_forces, force_harmonics
 from hexvib.safemap import SafeOperationMap
 from hexvib.spindle import SpindleSweep
 from modalid.report.render import RenderedFigure, active_renderer
+from modalid.units import PER_MICRO, PER_MM
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -28,7 +29,6 @@ __all__ = ["MAP_DPI", "map_figures", "one_configuration", "plot_cutting_forces",
            "plot_machining_map", "plot_spindle_sweep", "plot_stability_lobes",
            "start_sweep_figures"]
 
-_MICRO = 1e6
 _CUT_STYLES = {"roughing": ("tab:red", "--"), "finishing": ("tab:blue", "-.")}
 """Colour and line style of each operation's lines (a cut's name starts with it)."""
 _OTHER_STYLES = (("tab:purple", ":"), ("tab:brown", (0, (5, 2, 1, 2))))
@@ -68,8 +68,8 @@ def plot_cutting_forces(condition: MillingCondition, *, n_harmonics: int = 10) -
     top.legend(loc="upper right")
     bottom.legend(loc="upper right")
     top.set_title(f"{condition.operation.value}, {condition.direction.value} milling: "
-                  f"a = {condition.axial_depth * 1e3:g} mm, f_z = "
-                  f"{condition.feed_per_tooth * 1e3:g} mm, Z = {condition.n_teeth}")
+                  f"a = {condition.axial_depth * PER_MM:g} mm, f_z = "
+                  f"{condition.feed_per_tooth * PER_MM:g} mm, Z = {condition.n_teeth}")
     return fig
 
 
@@ -91,7 +91,7 @@ def plot_spindle_sweep(sweep: SpindleSweep, configuration: int = 0) -> Figure:
     axes = fig.subplots(2, 3, sharex=True)
     speeds = sweep.spindle_speed_rpm
     for d, (ax, name) in enumerate(zip(axes.ravel(), sweep.dofs, strict=True)):
-        values = sweep.amplitude[configuration, :, d] * _MICRO
+        values = sweep.amplitude[configuration, :, d] * PER_MICRO
         excited = np.any(values > 0)
         for o, label in enumerate(sweep.operations):
             colour, style = _cut_style(label, o)
@@ -128,14 +128,14 @@ def plot_stability_lobes(lobes: StabilityLobes, spindle_speed_rpm: ArrayLike, *,
     limit = lobes.limit_at(speeds)
     fig = _figure((8.0, 4.5))
     ax = fig.add_subplot()
-    ax.semilogy(speeds, np.where(np.isfinite(limit), limit, np.nan) * 1e3, color="k",
+    ax.semilogy(speeds, np.where(np.isfinite(limit), limit, np.nan) * PER_MM, color="k",
                 linewidth=0.8, label="stability limit")
-    ax.axhline(lobes.critical_depth * 1e3, color="grey", linestyle=":",
-               label=f"absolute limit {lobes.critical_depth * 1e3:.3g} mm")
+    ax.axhline(lobes.critical_depth * PER_MM, color="grey", linestyle=":",
+               label=f"absolute limit {lobes.critical_depth * PER_MM:.3g} mm")
     for k, (name, depth) in enumerate((axial_depths or {}).items()):
         colour, style = _CUT_STYLES.get(name, _OTHER_STYLES[k % len(_OTHER_STYLES)])
-        ax.axhline(depth * 1e3, color=colour, linestyle=style, linewidth=1.4,
-                   label=f"{name}: a = {depth * 1e3:g} mm")
+        ax.axhline(depth * PER_MM, color=colour, linestyle=style, linewidth=1.4,
+                   label=f"{name}: a = {depth * PER_MM:g} mm")
     ax.set_xlabel("spindle speed [rpm]")
     ax.set_ylabel("axial depth [mm]")
     ax.legend(fontsize="small")
@@ -184,8 +184,7 @@ def one_configuration(sweep: SpindleSweep, configuration: int,
                    mean=sweep.mean[[configuration]][:, kept],
                    n_teeth=tuple(sweep.n_teeth[o] for o in kept),
                    force_harmonics=tuple(sweep.force_harmonics[o] for o in kept),
-                   natural_frequencies=sweep.natural_frequencies[[configuration]],
-                   damping_ratios=sweep.damping_ratios[[configuration]])
+                   f_d=sweep.f_d[[configuration]], zeta=sweep.zeta[[configuration]])
 
 
 def _lobes_figure(lobes: StabilityLobes, speeds: NDArray[np.float64],

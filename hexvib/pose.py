@@ -18,10 +18,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hexvib.errors import HexvibInputError
+from modalid.units import MM
 
 __all__ = ["Pose", "rotation_matrix"]
 
-_MM = 1e-3
 
 
 def rotation_matrix(angles: ArrayLike) -> NDArray[np.float64]:
@@ -114,7 +114,7 @@ class Pose:
         """
         values = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in
                                        (x, y, z, rx, ry, rz)))
-        position = np.stack(values[:3], axis=-1) * _MM
+        position = np.stack(values[:3], axis=-1) * MM
         angles = np.deg2rad(np.stack(values[3:], axis=-1))
         return cls(position, angles)
 
@@ -159,7 +159,7 @@ class Pose:
 
     def to_mm_deg(self) -> NDArray[np.float64]:
         """``(x, y, z [mm], rx, ry, rz [deg])`` along the last axis, shape (..., 6)."""
-        return np.concatenate([self.position / _MM, np.rad2deg(self.angles)], axis=-1)
+        return np.concatenate([self.position / MM, np.rad2deg(self.angles)], axis=-1)
 
     def describe(self) -> str:
         """Short text of a single pose in mm and degrees, for messages."""

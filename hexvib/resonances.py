@@ -40,10 +40,10 @@ class ResonanceTable:
         Cut labels (axis 1 of ``peak``).
     mode : ndarray of int, shape (n_rows,)
         Mode index, ascending frequency (0-5).
-    natural_frequency : ndarray, shape (n_rows,)
-        Damped natural frequency ``f_r`` [Hz].
-    damping_ratio : ndarray, shape (n_rows,)
-        ``zeta_r`` [1].
+    f_d : ndarray, shape (n_rows,)
+        Damped natural frequency ``f_r = Im lambda_r / 2 pi`` of the mode [Hz].
+    zeta : ndarray, shape (n_rows,)
+        Its damping ratio ``zeta_r = -Re lambda_r / |lambda_r|`` [1].
     harmonic : ndarray of int, shape (n_rows,)
         ``k``.
     tooth_frequency : ndarray, shape (n_rows,)
@@ -59,8 +59,8 @@ class ResonanceTable:
     configurations: tuple[str, ...]
     operations: tuple[str, ...]
     mode: NDArray[np.int64]
-    natural_frequency: NDArray[np.float64]
-    damping_ratio: NDArray[np.float64]
+    f_d: NDArray[np.float64]
+    zeta: NDArray[np.float64]
     harmonic: NDArray[np.int64]
     tooth_frequency: NDArray[np.float64]
     spindle_speed_rpm: NDArray[np.float64]
@@ -76,7 +76,7 @@ class ResonanceTable:
             object.__setattr__(self, name, frozen_array(
                 getattr(self, name), name, dtype=np.int64, shape=(rows,),
                 error=MillingInputError))
-        for name in ("natural_frequency", "damping_ratio", "tooth_frequency",
+        for name in ("f_d", "zeta", "tooth_frequency",
                      "spindle_speed_rpm"):
             object.__setattr__(self, name, frozen_array(
                 getattr(self, name), name, shape=(rows,), error=MillingInputError))
@@ -149,9 +149,9 @@ def resonance_table(
         raise MillingInputError(f"spindle speed range {speed_range!r} rpm is empty")
     orders = force_orders(cuts, rms_tolerance, n_harmonics)
     columns: dict[str, list[NDArray[np.float64]]] = {name: [] for name in (
-        "configuration", "mode", "natural_frequency", "damping_ratio", "harmonic", "peak")}
+        "configuration", "mode", "f_d", "zeta", "harmonic", "peak")}
     for index, dyn in enumerate(dynamics):
-        f_r = dyn.natural_frequencies
+        f_r = dyn.f_d
         k_top = max(orders) if n_harmonics is not None else max(
             max(orders), math.ceil(f_r.max() / (low * z / 60.0)))
         loads = np.stack([force_harmonics(c, k_top).platform_load() for c in cuts])
@@ -168,8 +168,8 @@ def resonance_table(
             peak = 2.0 * np.abs(projections[pole_index][..., k[inside]]) / abs(pole.real)
             columns["configuration"].append(np.full(inside.sum(), index))
             columns["mode"].append(np.full(inside.sum(), mode))
-            columns["natural_frequency"].append(np.full(inside.sum(), f_r[mode]))
-            columns["damping_ratio"].append(np.full(inside.sum(), dyn.damping_ratios[mode]))
+            columns["f_d"].append(np.full(inside.sum(), f_r[mode]))
+            columns["zeta"].append(np.full(inside.sum(), dyn.zeta[mode]))
             columns["harmonic"].append(k[inside])
             columns["peak"].append(np.moveaxis(peak, -1, 0))  # (rows, n_op, 6)
     if not columns["mode"]:
@@ -177,7 +177,7 @@ def resonance_table(
         return ResonanceTable(
             configuration=empty, configurations=tuple(d.label for d in dynamics),
             operations=tuple(operation_label(c) for c in cuts), mode=empty,
-            natural_frequency=empty, damping_ratio=empty, harmonic=empty,
+            f_d=empty, zeta=empty, harmonic=empty,
             tooth_frequency=empty, spindle_speed_rpm=empty, peak=np.zeros((0, len(cuts), 6)))
     data = {name: np.concatenate(values) for name, values in columns.items()}
     return ResonanceTable(
@@ -185,11 +185,11 @@ def resonance_table(
         configurations=tuple(d.label for d in dynamics),
         operations=tuple(operation_label(c) for c in cuts),
         mode=data["mode"].astype(np.int64),
-        natural_frequency=data["natural_frequency"],
-        damping_ratio=data["damping_ratio"],
+        f_d=data["f_d"],
+        zeta=data["zeta"],
         harmonic=data["harmonic"].astype(np.int64),
-        tooth_frequency=data["natural_frequency"] / data["harmonic"],
-        spindle_speed_rpm=60.0 * data["natural_frequency"] / (data["harmonic"] * z),
+        tooth_frequency=data["f_d"] / data["harmonic"],
+        spindle_speed_rpm=60.0 * data["f_d"] / (data["harmonic"] * z),
         peak=data["peak"],
     )
 

@@ -39,6 +39,7 @@ from modalid.manifest import read_manifest
 from modalid.podtable import PodTable
 from modalid.report.figures import campaign_figures
 from modalid.report.identification import write_campaign_outputs, write_identification_report
+from modalid.units import PER_MM
 
 __all__ = ["MainJobResult", "bundled_manifest", "run_main_job"]
 
@@ -131,7 +132,7 @@ def run_main_job(
     for test in result.tests:
         if test.ok:
             s = test.stiffness
-            say(f"      {test.spec.id:<10} L {test.pod_length * 1e3:7.2f} mm  f_n "
+            say(f"      {test.spec.id:<10} L {test.pod_length * PER_MM:7.2f} mm  f_n "
                 f"{s.f_n:8.2f} Hz  zeta {s.zeta:.4f}  K_T {s.k_static:.4g} N/m  "
                 f"C_T {s.c_equiv:.4g} N s/m")
         else:

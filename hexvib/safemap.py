@@ -48,7 +48,7 @@ def tool_point_receptance(dynamics: PlatformDynamics, freq: ArrayLike
 
 def _chatter_grid(dynamics: PlatformDynamics) -> NDArray[np.float64]:
     """Frequencies resolving every mode's peak (zeta ~ 1e-3 needs sub-Hz steps)."""
-    f_r, zeta = dynamics.natural_frequencies, dynamics.damping_ratios
+    f_r, zeta = dynamics.f_d, dynamics.zeta
     base = np.linspace(0.5 * f_r.min(), 2.0 * f_r.max(), 4000)
     dense = [f * (1.0 + z * np.linspace(-20.0, 20.0, 801)) for f, z in zip(f_r, zeta,
                                                                           strict=True)]

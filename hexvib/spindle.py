@@ -250,7 +250,7 @@ def steady_state_response(
     tooth = float(condition.tooth_frequency(speed))
     if n_harmonics is None:
         order = force_orders((condition,), rms_tolerance, None)[0]
-        cover = COVER * float(dynamics.natural_frequencies.max())
+        cover = COVER * float(dynamics.f_d.max())
         order = int(orders_at(np.array([tooth]), order, cover)[0])
     else:
         order = force_orders((condition,), rms_tolerance, n_harmonics)[0]
@@ -296,7 +296,7 @@ def _resonance_speeds(dynamics: tuple[PlatformDynamics, ...],
                       low: float, high: float) -> NDArray[np.float64]:
     speeds = []
     for dyn in dynamics:
-        f_r, zeta = dyn.natural_frequencies, dyn.damping_ratios
+        f_r, zeta = dyn.f_d, dyn.zeta
         for condition, order in zip(conditions, orders, strict=True):
             z = condition.n_teeth
             k_max = max(order, math.ceil(COVER * f_r.max() / (low * z / 60.0)))
@@ -332,10 +332,10 @@ class SpindleSweep:
         ``Z`` of each cut.
     force_harmonics : tuple of int
         ``K_force`` of each cut (more are kept at low speed, module notes).
-    natural_frequencies : ndarray, shape (n_config, 6)
-        Damped natural frequencies of each configuration [Hz].
-    damping_ratios : ndarray, shape (n_config, 6)
-        Their damping ratios [1].
+    f_d : ndarray, shape (n_config, 6)
+        Damped natural frequencies ``Im lambda / 2 pi`` of each configuration [Hz].
+    zeta : ndarray, shape (n_config, 6)
+        Their damping ratios ``-Re lambda / |lambda|`` [1].
     """
 
     configurations: tuple[str, ...]
@@ -348,8 +348,8 @@ class SpindleSweep:
     is_resonance_speed: NDArray[np.bool_]
     n_teeth: tuple[int, ...]
     force_harmonics: tuple[int, ...]
-    natural_frequencies: NDArray[np.float64]
-    damping_ratios: NDArray[np.float64]
+    f_d: NDArray[np.float64]
+    zeta: NDArray[np.float64]
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "configurations", tuple(self.configurations))
@@ -368,8 +368,8 @@ class SpindleSweep:
             "peak_to_peak": {"shape": cube},
             "mean": {"shape": cube},
             "is_resonance_speed": {"shape": (speeds.size,), "dtype": np.bool_},
-            "natural_frequencies": {"shape": (n_config, 6)},
-            "damping_ratios": {"shape": (n_config, 6)},
+            "f_d": {"shape": (n_config, 6)},
+            "zeta": {"shape": (n_config, 6)},
         }
         for name, options in checks.items():
             object.__setattr__(self, name, frozen_array(
@@ -387,7 +387,7 @@ class SpindleSweep:
         """Unit of every axis and array."""
         return {"spindle_speed_rpm": "rpm", "heights": "m", "masses": "kg",
                 "peak_to_peak": "m (u_*), rad (theta_*)", "amplitude": "m (u_*), rad (theta_*)",
-                "natural_frequencies": "Hz", "damping_ratios": "1"}
+                "f_d": "Hz", "zeta": "1"}
 
     @property
     def amplitude(self) -> NDArray[np.float64]:
@@ -492,7 +492,7 @@ def sweep_spindle_speed(
         grid = np.union1d(grid, extra)
     is_resonance = ~np.isin(grid, uniform)
     cover = None if n_harmonics is not None else COVER * max(
-        float(d.natural_frequencies.max()) for d in dynamics)
+        float(d.f_d.max()) for d in dynamics)
 
     n_config, n_op = len(dynamics), len(cuts)
     ptp = np.empty((n_config, n_op, 6, grid.size))
@@ -526,7 +526,7 @@ def sweep_spindle_speed(
         is_resonance_speed=is_resonance,
         n_teeth=tuple(c.n_teeth for c in cuts),
         force_harmonics=tuple(orders),
-        natural_frequencies=np.array([d.natural_frequencies for d in dynamics]),
-        damping_ratios=np.array([d.damping_ratios for d in dynamics]),
+        f_d=np.array([d.f_d for d in dynamics]),
+        zeta=np.array([d.zeta for d in dynamics]),
     )
 

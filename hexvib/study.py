@@ -79,6 +79,7 @@ from hexvib.spindle import SpindleSweep, sweep_spindle_speed
 from hexvib.sweep import FrequencyMap, sweep_workspace
 from modalid.frf import FRF
 from modalid.podtable import PodTable
+from modalid.units import PER_MM
 
 __all__ = [
     "COVERAGE_STATUS",
@@ -211,9 +212,9 @@ class PoseCoverage:
 
     def describe(self, pods: PodTable) -> str:
         """One line for reports and logs: what, where, which pod lengths, and what to do."""
-        low, high = float(self.pod_lengths.min()) * 1e3, float(self.pod_lengths.max()) * 1e3
+        low, high = float(self.pod_lengths.min()) * PER_MM, float(self.pod_lengths.max()) * PER_MM
         lengths = f"{low:.2f}" if f"{low:.2f}" == f"{high:.2f}" else f"{low:.2f}-{high:.2f}"
-        text = (f"{self.name}: Z {self.height * 1e3:.0f} mm, pod lengths {lengths} mm, "
+        text = (f"{self.name}: Z {self.height * PER_MM:.0f} mm, pod lengths {lengths} mm, "
                 f"tested range {pods.range_text}: {self.status}")
         if self.status == "outside the tested pod range":
             text += (", not computed (pass --constant-pods to use the one-row table at every "
@@ -449,7 +450,7 @@ class HarmonicStudy:
         (:func:`hexvib.response.harmonic_response`), on the resolved grid.
     response : ndarray of complex, shape (6, n_freq)
         DOF amplitudes for the case's load on ``frf.freq`` [m, rad].
-    natural_frequencies : ndarray, shape (6,)
+    f_d : ndarray, shape (6,)
         Damped natural frequencies at the case's pose [Hz].
     static : ndarray, shape (6,)
         Static deflection ``K_V^-1 F_V`` under the case's load at its pose [m, rad].
@@ -466,7 +467,7 @@ class HarmonicStudy:
     case: HarmonicCase
     frf: FRF
     response: NDArray[np.complex128]
-    natural_frequencies: NDArray[np.float64]
+    f_d: NDArray[np.float64]
     static: NDArray[np.float64]
     configurations: tuple[str, ...]
     peak_grid: NDArray[np.float64]
@@ -700,9 +701,9 @@ def _harmonic(settings: StudySettings, geometry: HexapodGeometry, pods: PodTable
         settings.inertia(case.mass), mass_form=settings.mass_form,
         extrapolate=settings.extrapolate)
     pose = PlatformDynamics.from_model(model)
-    f_r = pose.natural_frequencies
+    f_r = pose.f_d
     uniform = case.uniform_grid
-    grid = _resolved_grid(uniform, f_r, pose.damping_ratios, case)
+    grid = _resolved_grid(uniform, f_r, pose.zeta, case)
     frf = harmonic_response(model, grid, point_p=case.point)
     response = np.einsum("oik,i->ok", frf.values, case.load)
     response[np.abs(response) < _ROUND_OFF * np.abs(response).max()] = 0.0
@@ -711,7 +712,7 @@ def _harmonic(settings: StudySettings, geometry: HexapodGeometry, pods: PodTable
     for dyn in dynamics:
         load_v = load_matrix(dyn.model.rotation, case.point) @ case.load
         on_grid = np.abs(dyn.modes.response(uniform, load_v))
-        fine = _resolved_grid(uniform, dyn.natural_frequencies, dyn.damping_ratios, case)
+        fine = _resolved_grid(uniform, dyn.f_d, dyn.zeta, case)
         resolved = np.abs(dyn.modes.response(fine, load_v))
         unexcited = resolved.max(axis=1) < _ROUND_OFF * resolved.max()
         peak_grid.append(np.where(unexcited, 0.0, on_grid.max(axis=1)))
@@ -720,7 +721,7 @@ def _harmonic(settings: StudySettings, geometry: HexapodGeometry, pods: PodTable
     static = np.linalg.solve(model.stiffness, load_matrix(model.rotation, case.point)
                              @ case.load)
     return HarmonicStudy(
-        case=case, frf=frf, response=_frozen(response), natural_frequencies=_frozen(f_r),
+        case=case, frf=frf, response=_frozen(response), f_d=_frozen(f_r),
         static=_frozen(static), configurations=tuple(d.label for d in dynamics),
         peak_grid=_frozen(np.array(peak_grid)), peak=_frozen(np.array(peak)),
         peak_frequency=_frozen(np.array(peak_freq)))

@@ -2,22 +2,48 @@
 
 Everything inside :mod:`modalid` is SI (m, s, kg, N, rad; Hz for frequency axes). Unit strings
 found in files (``"g"``, ``"mm/s^2"``, ``"mV/N"`` ...) are converted once, here.
+
+Named conversions for input and display, used by both packages: a value given in a unit times
+the constant of that unit is SI (``z_mm * MM`` [m], ``angle_deg * DEG`` [rad]); an SI value
+times ``PER_<unit>`` is in that unit for display (``length * PER_MM`` [mm],
+``amplitude * PER_MICRO`` [µm]). Each pair is two exact decimal constants rather than one
+constant and its reciprocal, so ``x * PER_MM`` and ``x / MM`` are not mixed for one job.
 """
 
 from __future__ import annotations
 
+import math
 import re
 from enum import StrEnum
 
 from modalid.errors import UnitError
 
 __all__ = [
+    "DEG",
+    "MICRO",
+    "MM",
+    "PER_DEG",
+    "PER_MICRO",
+    "PER_MM",
     "Quantity",
     "parse_unit",
     "si_unit",
 ]
 
 STANDARD_GRAVITY = 9.80665  # [m/s^2]
+
+MM = 1e-3
+"""One millimetre [m]."""
+PER_MM = 1e3
+"""Millimetres per metre (display of lengths in mm)."""
+MICRO = 1e-6
+"""One micrometre [m] (or microradian [rad])."""
+PER_MICRO = 1e6
+"""Micrometres per metre (display of small amplitudes in µm, µrad)."""
+DEG = math.pi / 180.0
+"""One degree [rad]."""
+PER_DEG = 180.0 / math.pi
+"""Degrees per radian."""
 
 
 class Quantity(StrEnum):

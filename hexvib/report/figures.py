@@ -21,12 +21,13 @@ from hexvib.geometry import HexapodGeometry
 from hexvib.modal import ModalResult
 from hexvib.model import DOFS
 from hexvib.plot_milling import one_configuration
-from hexvib.report.tables import _MICRO, _MM, _bands
+from hexvib.report.tables import _bands
 from hexvib.spindle import SpindleSweep
 from hexvib.study import HarmonicStudy, PlatformStudy
 from hexvib.sweep import FrequencyMap
 from modalid.plot import plot_pod_table
 from modalid.report.render import RenderedFigure, active_renderer
+from modalid.units import PER_MICRO, PER_MM
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -88,7 +89,7 @@ def _payload_figure(fmap: FrequencyMap) -> Figure:
     for h, (ax, height) in enumerate(zip(axes, heights, strict=True)):
         plot_frequency_map(masses, fmap.f_n[:, h], mode_labels=fmap.labels[:, h], ax=ax,
                            x_label="moving mass", x_unit="kg", x_scale=1.0,
-                           marked=fmap.extrapolated[:, h], title=f"Z = {height * _MM:g} mm")
+                           marked=fmap.extrapolated[:, h], title=f"Z = {height * PER_MM:g} mm")
         if h < heights.size - 1 and ax.get_legend() is not None:
             ax.get_legend().remove()
     return fig
@@ -103,7 +104,7 @@ def _xy_figure(fmap: FrequencyMap) -> Figure:
     lowest = np.asarray(fmap.f_n)[..., 0]  # (x, y, z)
     for k, ax in enumerate(axes):
         plot_workspace_map(x, y, lowest[:, :, k].T, ax=ax, value_label="lowest f_n",
-                           marked=fmap.extrapolated[:, :, k].T, title=f"Z = {z[k] * _MM:g} mm")
+                           marked=fmap.extrapolated[:, :, k].T, title=f"Z = {z[k] * PER_MM:g} mm")
     return fig
 
 
@@ -121,8 +122,8 @@ def _harmonic_figure(harmonic: HarmonicStudy) -> Figure:
 
     case = harmonic.case
     return plot_harmonic_response(
-        harmonic.frf, load=case.load, markers=harmonic.natural_frequencies,
-        title=f"F = {list(case.force)} N at Z = {case.position[2] * _MM:g} mm, "
+        harmonic.frf, load=case.load, markers=harmonic.f_d,
+        title=f"F = {list(case.force)} N at Z = {case.position[2] * PER_MM:g} mm, "
         f"{case.mass:g} kg (dotted: natural frequencies)")
 
 
@@ -181,7 +182,7 @@ def _safe_figure(speeds: NDArray[np.float64], forced_safe: NDArray[np.bool_],
         ax.grid(True, axis="x", alpha=0.35)
         ax.set_title(title, fontsize="medium")
     axes[-1].set_xlabel("spindle speed [rpm]")
-    text = f"{limit * _MICRO:g} µm"
+    text = f"{limit * PER_MICRO:g} µm"
     fig.legend(handles=[Patch(color=colours[True], label=f"every translation <= {text}"),
                         Patch(color=colours[False], label=f"above {text}")],
                fontsize="small", loc="outside upper right", ncols=2)

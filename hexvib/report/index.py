@@ -25,12 +25,13 @@ import numpy as np
 
 from hexvib.modal import ModeLabel
 from hexvib.report.figures import _distinct_cuts
-from hexvib.report.tables import _MICRO, _bands
+from hexvib.report.tables import _bands
 from hexvib.report.write import REPORT_NAME
 from hexvib.study import PlatformStudy
 from modalid.campaign import CampaignResult
 from modalid.io.results import package_versions, pod_table_to_dict
 from modalid.report.html import HtmlReport, report_date
+from modalid.units import PER_MICRO, PER_MM
 
 __all__ = ["FAMILIES", "IDENTIFICATION_PAGE", "INDEX_NAME", "PLATFORM_PAGE", "common_safe_bands",
            "key_frequencies", "subreport_nav", "write_index"]
@@ -180,7 +181,7 @@ def _results(report: HtmlReport, result: CampaignResult, study: PlatformStudy | 
                      "c_t": "C_T"},
             units={"pod_length": "mm", "f_n": "Hz", "zeta": "1", "k_t": "MN/m",
                    "c_t": "N s/m"},
-            scale={"pod_length": 1e3, "k_t": 1e-6}, formats={"pod_length": ".2f"},
+            scale={"pod_length": PER_MM, "k_t": 1e-6}, formats={"pod_length": ".2f"},
             uncertainty=std,
             row_keys=[f"pod_table.{i}" for i in range(len(rows))],
             caption="Pod table (± one standard deviation) from the pod tests; the platform "
@@ -222,7 +223,7 @@ def _results(report: HtmlReport, result: CampaignResult, study: PlatformStudy | 
         scale={"share_min": 100.0, "share_max": 100.0},
         formats={"share_min": ".1f", "share_max": ".1f", "safe_above": _rpm},
         caption="Spindle speeds at which every translation amplitude stays within "
-                f"{study.milling.safe_map.limit * _MICRO:g} µm (forced vibration) in every "
+                f"{study.milling.safe_map.limit * PER_MICRO:g} µm (forced vibration) in every "
                 "configuration; per configuration and with the chatter limit: platform report")
 
 

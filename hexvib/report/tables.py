@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from hexvib.modal import STATUS_CODES, ModeLabel
 from hexvib.model import DOF_UNITS, DOFS
 from hexvib.study import PlatformStudy
+from modalid.units import PER_MM
 
 UFF_NAME = "harmonic_frf.uff"
 TABLES = ("pods", "natural_frequencies", "modes", "frequency_map_height",
@@ -28,7 +29,6 @@ _SIGNIFICANT = 12
 _ROUND_OFF = 1e-12  # mode-shape components below this share of the largest are round-off
 _LABELS = tuple(label.value for label in ModeLabel)
 _SHAPE_UNITS = ("kg^-1/2",) * 3 + ("rad kg^-1/2 m^-1",) * 3
-_MM, _MICRO = 1e3, 1e6
 
 
 def _value(value: Any) -> Any:
@@ -249,7 +249,7 @@ def _harmonic_response_table(study: PlatformStudy) -> _Table:
     units.update({f"amplitude_{dof}": unit for dof, unit in zip(DOFS, DOF_UNITS, strict=True)})
     case = harmonic.case
     return _table("harmonic_response", "Section 4 case: DOF amplitudes |X| for F = "
-                  f"{list(case.force)} N at {[v * _MM for v in case.position]} mm, "
+                  f"{list(case.force)} N at {[v * PER_MM for v in case.position]} mm, "
                   f"{case.mass:g} kg (FRFs: {UFF_NAME})", units, rows)
 
 
@@ -265,8 +265,8 @@ def _resonance_table(study: PlatformStudy) -> _Table:
             row: dict[str, Any] = {
                 "key": f"{operation}-r{i + 1:04d}", "configuration": configuration.number,
                 "operation": operation, "mode": int(table.mode[i]) + 1,
-                "natural_frequency": table.natural_frequency[i],
-                "damping_ratio": table.damping_ratio[i], "harmonic": int(table.harmonic[i]),
+                "natural_frequency": table.f_d[i],
+                "damping_ratio": table.zeta[i], "harmonic": int(table.harmonic[i]),
                 "tooth_frequency": table.tooth_frequency[i],
                 "spindle_speed": table.spindle_speed_rpm[i],
                 "excited_dofs": " ".join(DOFS[d] for d in np.nonzero(excited[i, o])[0])}

@@ -10,8 +10,8 @@ import numpy as np
 
 from hexvib.model import DOFS
 from hexvib.report.figures import _distinct_cuts
-from hexvib.report.tables import _MICRO, _MM
 from hexvib.study import PlatformStudy
+from modalid.units import PER_MICRO, PER_MM
 
 
 def _pct(value: float) -> str:
@@ -102,8 +102,8 @@ def _table4_text(study: PlatformStudy) -> str:
                     f"our torsion reaches only {torsion:.3g} rad")
     return (
         "Units: Table 4 is printed \"in mm\" but must be in metres (radians for rotations, as "
-        f"Table 6 states). Read in mm its x range would be {lateral_paper[1] * _MM:.3g} µm at "
-        f"most, less than the static deflection under the same load ({static * _MICRO:.3g} µm "
+        f"Table 6 states). Read in mm its x range would be {lateral_paper[1] * PER_MM:.3g} µm at "
+        f"most, less than the static deflection under the same load ({static * PER_MICRO:.3g} µm "
         "along x), which any amplitude spectrum exceeds near 0 Hz.\n\n"
         f"Agrees: read in metres, our largest lateral amplitudes on the paper's "
         f"{harmonic.case.f_step:g} Hz grid are {_span(lateral_grid)} m against the paper's "
@@ -161,9 +161,9 @@ def _table6_text(study: PlatformStudy) -> str:
         ratio = ranges[ops.index("roughing-up")] / ranges[ops.index("finishing-up")]
         finite = ratio[np.isfinite(ratio)]
         text.append(f"roughing / finishing = {_span(list(finite), '.4g')} in every DOF (the "
-                    f"chip-load ratio ({rough.axial_depth * _MM:g} × "
-                    f"{rough.feed_per_tooth * _MM:g}) / ({finish.axial_depth * _MM:g} × "
-                    f"{finish.feed_per_tooth * _MM:g}) = "
+                    f"chip-load ratio ({rough.axial_depth * PER_MM:g} × "
+                    f"{rough.feed_per_tooth * PER_MM:g}) / ({finish.axial_depth * PER_MM:g} × "
+                    f"{finish.feed_per_tooth * PER_MM:g}) = "
                     f"{rough.chip_load / finish.chip_load:.4g}; paper 4.4–10)")
     worst = milling.sweep.amplitude[:, :, 0].max(axis=(1, 2))
     high, low = int(np.argmax(worst)), int(np.argmin(worst))
@@ -179,7 +179,7 @@ def _table6_text(study: PlatformStudy) -> str:
             same = (" With a_e = D (the paper's presets) up and down milling are the same cut "
                     "in eqs 13-20, so ours are equal, while the paper lists different ranges; "
                     "its engagement or sign choice is not stated.")
-    zeta = float(np.min(study.milling.sweep.damping_ratios))
+    zeta = float(np.min(study.milling.sweep.zeta))
     offset = max(float(np.linalg.norm(d.tool_point)) for d in study.dynamics)
     return (
         "Agrees: " + "; ".join(text) + "; translations x, y dominate z by orders of "
@@ -191,7 +191,7 @@ def _table6_text(study: PlatformStudy) -> str:
         "before the transient has built up, as the paper's seem to be, gives much less; off "
         "resonance ours are far below the paper's minima." + same + " (3) The load point: "
         "eq. 10's r × F_mac is applied at the tool point (default the moving mass's centre, up "
-        f"to {offset * _MM:.0f} mm above the platform centre here), which couples x / y "
+        f"to {offset * PER_MM:.0f} mm above the platform centre here), which couples x / y "
         "forces into tilts.")
 
 
@@ -209,7 +209,7 @@ def _safe_text(study: PlatformStudy, safe_rows: Sequence[Mapping[str, Any]]) -> 
                      f" % of the speed range safe" + (
                          f", and every speed above {max(above):.0f} rpm in every configuration"
                          if len(above) == len(rows) else ""))
-    text = (f"For an amplitude limit of {limit * _MICRO:g} µm on every translation, forced "
+    text = (f"For an amplitude limit of {limit * PER_MICRO:g} µm on every translation, forced "
             "vibration alone leaves " + "; ".join(parts) + ". Unsafe bands sit around the "
             "resonance speeds n = 60 f_r / (k Z); above the highest resonance "
             "(n > 60 f_max / Z) the response falls as 1/n², so high spindle speeds are the "
@@ -222,8 +222,8 @@ def _safe_text(study: PlatformStudy, safe_rows: Sequence[Mapping[str, Any]]) -> 
     if critical is not None:
         depths = sorted({c.axial_depth for c in milling.conditions})
         text += ("\n\nChatter (beyond the paper): the absolute stable depth at the tool point "
-                 f"is {_span(list(critical.ravel() * _MM), '.3g')} mm against cuts of "
-                 f"{', '.join(f'{d * _MM:g}' for d in depths)} mm, so with the pods' damping "
+                 f"is {_span(list(critical.ravel() * PER_MM), '.3g')} mm against cuts of "
+                 f"{', '.join(f'{d * PER_MM:g}' for d in depths)} mm, so with the pods' damping "
                  "alone the table would let the cuts chatter except in the lobe pockets. This "
                  "reflects the pod table's damping, not a measured machine (rigid tool assumed).")
     return text
@@ -232,11 +232,11 @@ def _safe_text(study: PlatformStudy, safe_rows: Sequence[Mapping[str, Any]]) -> 
 def _settings_text(study: PlatformStudy) -> dict[str, str]:
     described = study.settings.describe()
     grid, case, cut = described["workspace"], described["harmonic"], described["milling"]
-    configurations = "; ".join(f"{c['number']}: {c['label']} (Z {c['height_m'] * _MM:g} mm)"
+    configurations = "; ".join(f"{c['number']}: {c['label']} (Z {c['height_m'] * PER_MM:g} mm)"
                                for c in described["configurations"])
 
     def mm(values: Sequence[float]) -> str:
-        return ", ".join(f"{v * _MM:g}" for v in values)
+        return ", ".join(f"{v * PER_MM:g}" for v in values)
 
     return {
         "configurations": configurations,
@@ -245,7 +245,7 @@ def _settings_text(study: PlatformStudy) -> dict[str, str]:
                        f"{min(grid['payload_masses_kg']):g}-{max(grid['payload_masses_kg']):g}"
                        f" kg at Z = {mm(grid['payload_heights_m'])} mm",
         "x-y map": f"{len(grid['xy_m'])} x {len(grid['xy_m'])} points over "
-                   f"{min(grid['xy_m']) * _MM:g}..{max(grid['xy_m']) * _MM:g} mm at Z = "
+                   f"{min(grid['xy_m']) * PER_MM:g}..{max(grid['xy_m']) * PER_MM:g} mm at Z = "
                    f"{mm(grid['xy_heights_m'])} mm, {grid['xy_mass_kg']:g} kg",
         "harmonic case": f"F = {case['force_N']} N, M = {case['moment_Nm']} N m at "
                          f"{mm(case['point_m'])} mm in {{P}}; pose {mm(case['position_m'])} mm;"
@@ -255,7 +255,7 @@ def _settings_text(study: PlatformStudy) -> dict[str, str]:
         "milling": f"{', '.join(cut['operations'])}; {cut['rpm_from_to_step'][0]:g}-"
                    f"{cut['rpm_from_to_step'][1]:g} rpm step {cut['rpm_from_to_step'][2]:g} "
                    "+ resonance speeds; limit "
-                   f"{cut['amplitude_limit_m'] * _MICRO:g} µm; chatter {cut['chatter']}",
+                   f"{cut['amplitude_limit_m'] * PER_MICRO:g} µm; chatter {cut['chatter']}",
         "cutting coefficients": "no milling study" if study.milling is None else
                                 study.milling.conditions[0].coefficients.source,
         "inertia": "; ".join(dict.fromkeys(described["inertia"])),

@@ -18,8 +18,6 @@ from hexvib.report.figures import (
 )
 from hexvib.report.tables import (
     _LABELS,
-    _MICRO,
-    _MM,
     TABLES,
     UFF_NAME,
     _Table,
@@ -43,6 +41,7 @@ from modalid.io.atomic import atomic_write_text
 from modalid.io.uff import write_uff_frf
 from modalid.report.html import HtmlReport, report_date
 from modalid.report.render import RenderedFigure
+from modalid.units import PER_MICRO, PER_MM
 
 REPORT_NAME = "platform_report.html"
 _DPI = FIGURE_DPI
@@ -131,8 +130,8 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
                         f"{0 if milling is None else len(milling.operations)} cuts, pod table "
                         "with "
                         f"{study.pods.n_rows} tested lengths "
-                        f"({study.pods.pod_length.min() * _MM:.1f}–"
-                        f"{study.pods.pod_length.max() * _MM:.1f} mm)", nav=nav)
+                        f"({study.pods.pod_length.min() * PER_MM:.1f}–"
+                        f"{study.pods.pod_length.max() * PER_MM:.1f} mm)", nav=nav)
     written = [name for name, _, _ in files]
     report.section("Summary", id="summary")
     report.paragraph(
@@ -163,7 +162,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
     safe_rows = tables["safe_map"].rows if milling is not None else ()
     if milling is not None and safe_rows:
         share = [r["safe_fraction_forced"] for r in safe_rows]
-        flags.append(("info", f"Forced vibration within {milling.safe_map.limit * _MICRO:g} µm "
+        flags.append(("info", f"Forced vibration within {milling.safe_map.limit * PER_MICRO:g} µm "
                       f"over {_span([s * 100 for s in share], '.0f')} % of "
                       f"{_rpm_range(study)}, depending on configuration and cut."))
     critical = None if milling is None else milling.critical_depth
@@ -171,8 +170,8 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
         shallowest = min(c.axial_depth for c in milling.conditions)
         if float(critical.max()) < shallowest:
             flags.append(("warning", "Chatter: the absolute stable depth at the tool point "
-                          f"({_span(list(critical.ravel() * _MM), '.3g')} mm) is below every "
-                          f"cut's depth (from {shallowest * _MM:g} mm): stable only in the "
+                          f"({_span(list(critical.ravel() * PER_MM), '.3g')} mm) is below every "
+                          f"cut's depth (from {shallowest * PER_MM:g} mm): stable only in the "
                           "lobe pockets."))
     report.flags(flags, caption="Key results")
 
@@ -185,7 +184,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
         headers={"label": "pod test", "pod_length": "pod length", "f_n": "f_n",
                  "zeta": "ζ", "k_t": "K_T", "c_t": "C_T"},
         units={"pod_length": "mm", "f_n": "Hz", "k_t": "MN/m", "c_t": "N s/m"},
-        scale={"pod_length": _MM, "k_t": 1e-6},
+        scale={"pod_length": PER_MM, "k_t": 1e-6},
         formats={"pod_length": ".2f", "f_n": ".1f", "zeta": ".4f", "k_t": ".1f", "c_t": ".4g"},
         caption="Pod table")
     report.figure(figures["pods"], "K_T(L) and C_T(L) with the interpolation "
@@ -259,9 +258,10 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
         _data(report, written, "harmonic_peaks", "harmonic_response", UFF_NAME)
         report.paragraph(
             f"F = {list(case.force)} N and M = {list(case.moment)} N m at the {{P}} origin, pose "
-            f"Z = {case.position[2] * _MM:g} mm, {case.mass:g} kg, {case.f_min:g}–{case.f_max:g} "
-            f"Hz on a {case.f_step:g} Hz grid plus {case.resonance_points} points across every "
-            f"mode's half-power band. The lateral resonance is at {lateral:.2f} Hz. The FRFs "
+            f"Z = {case.position[2] * PER_MM:g} mm, {case.mass:g} kg, "
+            f"{case.f_min:g}–{case.f_max:g} Hz on a {case.f_step:g} Hz grid plus "
+            f"{case.resonance_points} points across every mode's half-power band. The lateral "
+            f"resonance is at {lateral:.2f} Hz. The FRFs "
             f"(6 DOFs × 6 load components) are in {UFF_NAME} (UFF 58).")
         report.figure(figures["harmonic"], "Amplitude of the platform DOFs, Section 4 case",
                       dpi=_DPI)
@@ -275,8 +275,8 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
               units={"height": "mm", "mass": "kg", "grid_peak_u_x": "mm", "peak_u_x": "mm",
                      "peak_frequency_u_x": "Hz", "grid_peak_u_z": "mm", "peak_u_z": "mm",
                      "peak_frequency_u_z": "Hz"},
-              scale={"height": _MM, "grid_peak_u_x": _MM, "peak_u_x": _MM, "grid_peak_u_z": _MM,
-                     "peak_u_z": _MM},
+              scale={"height": PER_MM, "grid_peak_u_x": PER_MM, "peak_u_x": PER_MM,
+                     "grid_peak_u_z": PER_MM, "peak_u_z": PER_MM},
               formats={"height": ".0f", "mass": ".1f", "peak_frequency_u_x": ".2f",
                        "peak_frequency_u_z": ".2f", "grid_peak_u_x": ".4g", "peak_u_x": ".4g",
                        "grid_peak_u_z": ".4g", "peak_u_z": ".4g"},
@@ -293,7 +293,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
         cut = milling.conditions[0]
         report.paragraph(
             "Steady-state platform vibration under the paper's cuts (Ti6Al4V, "
-            f"{cut.n_teeth}-flute {cut.diameter * _MM:g} mm end mill; roughing a = 4 mm, "
+            f"{cut.n_teeth}-flute {cut.diameter * PER_MM:g} mm end mill; roughing a = 4 mm, "
             "f_z = 0.15 mm; finishing a = 1 mm, f_z = 0.10 mm; a_e = 20 mm), summed over the "
             "harmonics of the "
             f"tooth-passing frequency, over {milling.sweep.spindle_speed_rpm.size} spindle speeds "
@@ -356,7 +356,8 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
                   headers={"axial_depth": "cut depth", "critical_depth": "absolute stable depth",
                            "stable_fraction": "stable share"},
                   units={"axial_depth": "mm", "critical_depth": "mm", "stable_fraction": "%"},
-                  scale={"axial_depth": _MM, "critical_depth": _MM, "stable_fraction": 100.0},
+                  scale={"axial_depth": PER_MM, "critical_depth": PER_MM,
+                         "stable_fraction": 100.0},
                   formats={"axial_depth": ".3g", "critical_depth": ".3g",
                            "stable_fraction": ".1f"},
                   caption="Chatter limits at the tool point")

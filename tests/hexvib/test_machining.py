@@ -130,11 +130,11 @@ def test_sweep_agrees_with_single_speed_and_scales_with_chip_load(decoupled):
 def test_resonance_table_lists_k_f_equal_f_n(decoupled):
     cuts = [paper_condition("roughing", "up")]
     table = resonance_table(decoupled, cuts, (200.0, 20000.0), n_harmonics=6)
-    np.testing.assert_allclose(table.tooth_frequency * table.harmonic, table.natural_frequency,
+    np.testing.assert_allclose(table.tooth_frequency * table.harmonic, table.f_d,
                                rtol=1e-12)
     np.testing.assert_allclose(table.spindle_speed_rpm, 60 * table.tooth_frequency / 3,
                                rtol=1e-12)
-    np.testing.assert_allclose(np.sort(np.unique(table.natural_frequency)),
+    np.testing.assert_allclose(np.sort(np.unique(table.f_d)),
                                F_N * np.sqrt(1 - ZETA**2), rtol=1e-9)
     excited = table.excited(threshold=0.05)[:, 0]
     # decoupled DOFs: u_x is excited by mode 0 only, at odd harmonics only
@@ -202,9 +202,9 @@ def test_results_are_frozen_validated_and_keyword_only(decoupled):
         SafeOperationMap(**{**fields, "forced_safe": safe_map.forced_safe[:, :1]})
     with pytest.raises(MillingInputError, match="amplitude limit"):
         SafeOperationMap(**{**fields, "limit": 0.0})
+    bad = np.full(safe_map.forced_safe.shape, np.inf)  # inf (no lobe) is allowed, NaN is not
+    bad[0, 0, 0] = np.nan
     with pytest.raises(MillingInputError, match="chatter_limit holds 1 NaN"):
-        bad = np.full(safe_map.forced_safe.shape, np.inf)
-        bad[0, 0, 0] = np.nan
         SafeOperationMap(**{**fields, "chatter_limit": bad, "axial_depth": [4e-3, 1e-3]})
     rows = {name: getattr(table, name) for name in table.__dataclass_fields__}
     with pytest.raises(MillingInputError, match="peak must have shape"):
@@ -227,7 +227,7 @@ def test_paper_configurations_follow_section_7_trends():
     # resonance frequencies at the upmost position with the maximum payload.
     dynamics = [PlatformDynamics.from_configuration(c) for c in PAPER_CONFIGURATIONS]
     assert [c.number for c in PAPER_CONFIGURATIONS] == [1, 2, 3, 4, 5, 6]
-    first = [d.natural_frequencies[0] for d in dynamics]
+    first = [d.f_d[0] for d in dynamics]
     assert np.argmin(first) == 5
     assert np.argmax(first) == 0
     sweep = sweep_spindle_speed(dynamics, paper_operations(), (200.0, 20000.0, 200.0))

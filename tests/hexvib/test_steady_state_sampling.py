@@ -46,7 +46,7 @@ def test_range_within_docs_bound_of_400_harmonic_reference(dynamics, number, spe
     platform = dynamics[number]
     cut = paper_condition(operation, direction)
     if speed is None:
-        f_z = platform.natural_frequencies[2]
+        f_z = platform.f_d[2]
         speed = 60 * f_z / (2 * cut.n_teeth)
     response = steady_state_response(platform, cut, speed)
     reference = steady_state_response(platform, cut, speed, n_harmonics=N_REFERENCE)

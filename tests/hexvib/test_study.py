@@ -163,7 +163,7 @@ def test_sweep_peaks_at_the_lateral_resonance_speed(study):
     table, sweep = milling.resonances, milling.sweep
     pick = np.nonzero((table.configuration == 5) & (table.mode == 0) & (table.harmonic == 1))[0]
     assert pick.size == 1
-    speed, zeta = table.spindle_speed_rpm[pick[0]], table.damping_ratio[pick[0]]
+    speed, zeta = table.spindle_speed_rpm[pick[0]], table.zeta[pick[0]]
     speeds = sweep.spindle_speed_rpm
     centre = int(np.argmin(np.abs(speeds - speed)))
     assert speeds[centre] == pytest.approx(speed, rel=1e-12)
