@@ -25,8 +25,9 @@ from hexvib.errors import MillingInputError
 from hexvib.milling import TI6AL4V_BUDAK_1996, MillingCondition, paper_condition
 from hexvib.model import DOF_UNITS, DOFS
 from hexvib.pose import Pose
+from hexvib.report.tables import safe_bands_table
 from hexvib.resonances import ResonanceTable, resonance_table
-from hexvib.safemap import SafeOperationMap, chatter_limits, safe_operation_map
+from hexvib.safemap import chatter_limits, safe_operation_map
 from hexvib.spindle import SpindleSweep, sweep_spindle_speed
 from modalid._cliargs import integer, output_folder, real, require_memory
 from modalid.io.atomic import atomic_output, atomic_write_text
@@ -96,10 +97,11 @@ def _check_speeds(rpm: tuple[float, float, float], n_cases: int) -> None:
 
 
 def _dynamics(args: argparse.Namespace, configurations: list[TableConfiguration],
-              skipped: list[str] | None = None) -> tuple[list[PlatformDynamics], Any]:
-    """Dynamics per configuration; with a ``skipped`` list, a configuration outside the
-    workspace or the pod table's tested range is listed there (one line) instead of raising,
-    as long as another one is computed."""
+              skipped: list[str] | None = None
+              ) -> tuple[list[PlatformDynamics], Any, list[TableConfiguration]]:
+    """Dynamics per configuration, the model inputs and the configurations computed; with a
+    ``skipped`` list, a configuration outside the workspace or the pod table's tested range is
+    listed there (one line) instead of raising, as long as another one is computed."""
     from hexvib.cli import check_mass, model_inputs
     from hexvib.errors import WorkspaceError
     from hexvib.model import PlatformModel
@@ -107,10 +109,12 @@ def _dynamics(args: argparse.Namespace, configurations: list[TableConfiguration]
 
     inputs = model_inputs(args)
     for configuration in configurations:
-        option = "--mass" if configuration.number == 0 else f"configuration {configuration.number}"
+        table2 = any(configuration is row for row in PAPER_CONFIGURATIONS)
+        option = f"configuration {configuration.number}" if table2 else "--mass"
         check_mass(configuration.mass, inputs.geometry, option)
     point = None if args.tool_point is None else np.asarray(args.tool_point) * MM
     dynamics = []
+    kept = []
     first_error: WorkspaceError | ExtrapolationError | None = None
     for configuration in configurations:
         try:
@@ -126,9 +130,10 @@ def _dynamics(args: argparse.Namespace, configurations: list[TableConfiguration]
             continue
         dynamics.append(PlatformDynamics.from_model(model, tool_point=point,
                                                     label=configuration.label))
+        kept.append(configuration)
     if not dynamics and first_error is not None:
         raise first_error
-    return dynamics, inputs
+    return dynamics, inputs, kept
 
 
 # -- tables ------------------------------------------------------------------------------
@@ -183,7 +188,7 @@ _UNITS = {"spindle_speed": "rpm", "tooth_frequency": "Hz", "natural_frequency": 
 def _run_milling(args: argparse.Namespace) -> int:
     condition = _operation_condition(args.operation, args.direction)
     _check_speeds(args.rpm, 1)
-    dynamics, inputs = _dynamics(args, _configurations(args))
+    dynamics, inputs, _ = _dynamics(args, _configurations(args))
     sweep = sweep_spindle_speed(dynamics, condition, tuple(args.rpm))
     table = resonance_table(dynamics, condition, (args.rpm[0], args.rpm[1]))
     chatter = None
@@ -252,25 +257,6 @@ def _run_milling(args: argparse.Namespace) -> int:
 
 
 # -- hexvib map ----------------------------------------------------------------------------
-def _bands_csv(safe_map: SafeOperationMap) -> str:
-    buffer = io.StringIO()
-    buffer.write(f"# safe spindle-speed bands: translation amplitude <= {safe_map.limit:g} m"
-                 + (f", rotation <= {safe_map.rotation_limit:g} rad"
-                    if safe_map.rotation_limit is not None else "")
-                 + (", axial depth below the chatter limit"
-                    if safe_map.chatter_limit is not None else "") + "\n")
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(["configuration", "height [m]", "mass [kg]", "operation", "from [rpm]",
-                     "to [rpm]"])
-    sweep = safe_map.sweep
-    for c, name in enumerate(sweep.configurations):
-        for o, op in enumerate(sweep.operations):
-            for low, high in safe_map.bands(c, o):
-                writer.writerow([name, f"{sweep.heights[c]:.6g}", f"{sweep.masses[c]:g}", op,
-                                 f"{low:.3f}", f"{high:.3f}"])
-    return buffer.getvalue()
-
-
 def _ranges_csv(header: str, operations: tuple[str, ...], ranges: np.ndarray,
                 unit_of: tuple[str, ...]) -> str:
     buffer = io.StringIO()
@@ -309,9 +295,11 @@ def _run_map(args: argparse.Namespace) -> int:
                       if f"{c.operation.value}-{c.direction.value}" in wanted]
     if args.heights is not None:
         masses = args.masses or [40.6, 90.6]
-        configurations = [TableConfiguration(number=0, label=f"Z {z:g} mm, {m:g} kg",
+        # numbered 1.. in grid order: the configuration column of safe_bands.csv
+        configurations = [TableConfiguration(number=n, label=f"Z {z:g} mm, {m:g} kg",
                                              pose=Pose.from_mm_deg(0, 0, z), mass=m)
-                          for z in args.heights for m in masses]
+                          for n, (z, m) in enumerate(
+                              ((z, m) for z in args.heights for m in masses), start=1)]
     elif args.masses:
         raise MillingInputError("--masses needs --heights (Table 2 fixes the masses)")
     else:
@@ -319,7 +307,7 @@ def _run_map(args: argparse.Namespace) -> int:
         configurations = [PAPER_CONFIGURATIONS[n - 1] for n in (args.config or range(1, 7))]
     _check_speeds(args.rpm, len(configurations) * len(operations))
     skipped: list[str] = []
-    dynamics, inputs = _dynamics(args, configurations, skipped)
+    dynamics, inputs, kept = _dynamics(args, configurations, skipped)
     sweep = sweep_spindle_speed(dynamics, operations, tuple(args.rpm))
     if args.output is not None:
         plot_milling.start_sweep_figures(sweep)  # rendered while the chatter limits compute
@@ -336,9 +324,10 @@ def _run_map(args: argparse.Namespace) -> int:
     fraction = safe_map.safe_fraction()
     forced_fraction = safe_map.safe_fraction(include_chatter=False)
     report: dict[str, Any] = {
-        "configurations": [{"label": d.label, "height": d.height, "mass": d.mass,
+        "configurations": [{"number": c.number, "label": d.label, "height": d.height,
+                            "mass": d.mass,
                             "natural_frequencies": d.f_d.tolist()}
-                           for d in dynamics],
+                           for c, d in zip(kept, dynamics, strict=True)],
         "operations": list(sweep.operations),
         "cutting_coefficients_source": TI6AL4V_BUDAK_1996.source,
         "limit": args.limit,
@@ -384,7 +373,8 @@ def _run_map(args: argparse.Namespace) -> int:
         atomic_write_text(folder / "table6_vibration_ranges.csv", _ranges_csv(
             "min / max over configurations of the largest amplitude over spindle speed",
             sweep.operations, table6, DOF_UNITS), inputs=inputs.files)
-        atomic_write_text(folder / "safe_bands.csv", _bands_csv(safe_map), inputs=inputs.files)
+        bands = safe_bands_table(safe_map, [c.number for c in kept], include_chatter=True)
+        atomic_write_text(folder / "safe_bands.csv", bands.to_csv(), inputs=inputs.files)
         atomic_write_text(folder / "map.json", json.dumps(report, indent=1),
                           inputs=inputs.files)
         for path, figure in plot_milling.map_figures(sweep, lobes, safe_map, operations,

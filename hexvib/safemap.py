@@ -24,7 +24,29 @@ from hexvib.inertia import cross_matrix
 from hexvib.milling import MillingCondition
 from hexvib.spindle import SpindleSweep
 
-__all__ = ["SafeOperationMap", "chatter_limits", "safe_operation_map", "tool_point_receptance"]
+__all__ = ["SafeOperationMap", "chatter_limits", "safe_operation_map", "speed_bands",
+           "tool_point_receptance"]
+
+
+def speed_bands(mask: ArrayLike, speeds: ArrayLike) -> list[tuple[float, float]]:
+    """Runs of True in ``mask`` as ``[(first speed, last speed), ...]`` [rpm].
+
+    Parameters
+    ----------
+    mask : array_like of bool, shape (n_speed,)
+    speeds : array_like, shape (n_speed,)
+        Spindle speeds [rpm], ascending.
+
+    Examples
+    --------
+    >>> speed_bands([True, True, False, True], [100.0, 200.0, 300.0, 400.0])
+    [(100.0, 200.0), (400.0, 400.0)]
+    """
+    flags = np.asarray(mask, dtype=bool)
+    values = np.asarray(speeds, dtype=float)
+    edges = np.diff(np.concatenate([[0], flags.astype(np.int8), [0]]))
+    starts, stops = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0] - 1
+    return [(float(values[a]), float(values[b])) for a, b in zip(starts, stops, strict=True)]
 
 
 def tool_point_receptance(dynamics: PlatformDynamics, freq: ArrayLike
@@ -189,13 +211,14 @@ class SafeOperationMap:
         mask = self.safe if include_chatter else self.forced_safe
         return mask[..., uniform].mean(axis=-1)
 
-    def bands(self, configuration: int, operation: int) -> list[tuple[float, float]]:
-        """Safe spindle-speed bands ``[(from, to), ...]`` [rpm] of one configuration and cut."""
-        mask = self.safe[configuration, operation]
-        speeds = self.sweep.spindle_speed_rpm
-        edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
-        starts, stops = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0] - 1
-        return [(float(speeds[a]), float(speeds[b])) for a, b in zip(starts, stops, strict=True)]
+    def bands(self, configuration: int, operation: int, *, include_chatter: bool = True
+              ) -> list[tuple[float, float]]:
+        """Safe spindle-speed bands ``[(from, to), ...]`` [rpm] of one configuration and cut.
+
+        ``include_chatter=False`` gives the bands safe from forced vibration alone.
+        """
+        mask = self.safe if include_chatter else self.forced_safe
+        return speed_bands(mask[configuration, operation], self.sweep.spindle_speed_rpm)
 
 
 def safe_operation_map(

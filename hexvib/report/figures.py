@@ -21,7 +21,7 @@ from hexvib.geometry import HexapodGeometry
 from hexvib.modal import ModalResult
 from hexvib.model import DOFS
 from hexvib.plot_milling import one_configuration
-from hexvib.report.tables import _bands
+from hexvib.safemap import speed_bands
 from hexvib.spindle import SpindleSweep
 from hexvib.study import HarmonicStudy, PlatformStudy
 from hexvib.sweep import FrequencyMap
@@ -172,7 +172,7 @@ def _safe_figure(speeds: NDArray[np.float64], forced_safe: NDArray[np.bool_],
         for c in range(n_config):
             mask = forced_safe[c, k]
             for state in (True, False):
-                bands = _bands(mask if state else ~mask, speeds)
+                bands = speed_bands(mask if state else ~mask, speeds)
                 ax.broken_barh([(low, high - low) for low, high in bands], (c - 0.35, 0.7),
                                facecolors=colours[state], edgecolors=colours[state],
                                linewidth=0.6)

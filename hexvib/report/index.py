@@ -25,8 +25,8 @@ import numpy as np
 
 from hexvib.modal import ModeLabel
 from hexvib.report.figures import _distinct_cuts
-from hexvib.report.tables import _bands
 from hexvib.report.write import REPORT_NAME
+from hexvib.safemap import speed_bands
 from hexvib.study import PlatformStudy
 from modalid.campaign import CampaignResult
 from modalid.io.results import package_versions, pod_table_to_dict
@@ -138,7 +138,7 @@ def common_safe_bands(study: PlatformStudy) -> list[dict[str, Any]]:
     share = safe.safe_fraction(include_chatter=False)
     rows = []
     for o in _distinct_cuts(study):
-        bands = _bands(safe.forced_safe[:, o].all(axis=0), speeds)
+        bands = speed_bands(safe.forced_safe[:, o].all(axis=0), speeds)
         top = bands[-1][0] if bands and bands[-1][1] == speeds[-1] else None
         rows.append({"operation": study.milling.operations[o],
                      "share_min": float(share[:, o].min()),

@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 import math
 import numbers
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from hexvib.modal import STATUS_CODES, ModeLabel
 from hexvib.model import DOF_UNITS, DOFS
+from hexvib.safemap import SafeOperationMap
 from hexvib.study import PlatformStudy
 from modalid.units import PER_MM
 
@@ -46,13 +47,56 @@ def _value(value: Any) -> Any:
 
 
 @dataclass(frozen=True, slots=True)
-class _Table:
+class Column:
+    """One column of a table: its data (name, SI unit) and how the HTML report shows it.
+
+    Parameters
+    ----------
+    name : str
+        Key in the JSON rows and the CSV header ``name [unit]``.
+    unit : str
+        Unit of the stored value (``"text"`` for strings, ``"index"`` for counts and numbers).
+    header : str, optional
+        Header in the HTML table (default: ``name``).
+    display_unit : str, optional
+        Unit of the displayed value in the HTML header (default: none shown).
+    scale : float, optional
+        Display factor from ``unit`` to ``display_unit`` (``PER_MM`` shows metres as mm).
+    format : str or callable, optional
+        Format spec (``".1f"``) or value -> text for the HTML cell.
+    """
+
+    name: str
+    unit: str
+    header: str | None = None
+    display_unit: str | None = None
+    scale: float | None = None
+    format: str | Callable[[Any], str] | None = None
+
+
+def _show_as(header: str | None = None, unit: str | None = None, scale: float | None = None,
+             format: str | Callable[[Any], str] | None = None) -> dict[str, Any]:
+    """The display part of a :class:`Column`, for :func:`_table`'s ``display``."""
+    return {"header": header, "display_unit": unit, "scale": scale, "format": format}
+
+
+@dataclass(frozen=True, slots=True)
+class Table:
     """A table written as JSON and CSV: ordered columns with units, one dict per row."""
 
     name: str
     title: str
-    units: Mapping[str, str]
+    columns: tuple[Column, ...]
     rows: tuple[Mapping[str, Any], ...]
+    column: Mapping[str, Column] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "column", {c.name: c for c in self.columns})
+
+    @property
+    def units(self) -> dict[str, str]:
+        """Column name -> SI unit, in column order."""
+        return {c.name: c.unit for c in self.columns}
 
     def to_json(self) -> str:
         return json.dumps({"title": self.title, "units": dict(self.units),
@@ -85,7 +129,17 @@ def _csv_field(text: str) -> str:
 
 
 def _table(name: str, title: str, units: Mapping[str, str],
-           rows: Sequence[Mapping[str, Any]]) -> _Table:
+           rows: Sequence[Mapping[str, Any]],
+           display: Mapping[str, Mapping[str, Any]] | None = None) -> Table:
+    """A table of ``rows`` with the columns of ``units`` (name -> SI unit), in that order.
+
+    ``display`` maps a column name to its HTML display (:func:`_show_as`).
+    """
+    shown = dict(display or {})
+    unknown = set(shown) - set(units)
+    if unknown:
+        raise ValueError(f"table {name}: display of unknown columns {sorted(unknown)}")
+    specs = tuple(Column(column, unit, **shown.get(column, {})) for column, unit in units.items())
     columns = list(units)
     clean = []
     for row in rows:
@@ -98,7 +152,7 @@ def _table(name: str, title: str, units: Mapping[str, str],
     keys = [row["key"] for row in clean]
     if len(set(keys)) != len(keys):
         raise ValueError(f"table {name}: row keys are not unique")
-    return _Table(name, title, dict(units), tuple(clean))
+    return Table(name, title, specs, tuple(clean))
 
 
 def _config_key(number: int) -> str:
@@ -117,7 +171,7 @@ def _by_label(labels: NDArray[np.str_], values: NDArray[np.float64]) -> dict[str
     return out
 
 
-def _pods_table(study: PlatformStudy) -> _Table:
+def _pods_table(study: PlatformStudy) -> Table:
     pods = study.pods
     labels = pods.labels or tuple(f"pod test {i + 1}" for i in range(pods.n_rows))
     rows = []
@@ -129,7 +183,13 @@ def _pods_table(study: PlatformStudy) -> _Table:
             "zeta": None if pods.zeta is None else pods.zeta[i]})
     return _table("pods", "Pod table used by the platform study: K_T and C_T at each tested "
                   "pod length", {"key": "text", "label": "text", "pod_length": "m",
-                                 "k_t": "N/m", "c_t": "N s/m", "f_n": "Hz", "zeta": "1"}, rows)
+                                 "k_t": "N/m", "c_t": "N s/m", "f_n": "Hz", "zeta": "1"}, rows,
+                  {"label": _show_as("pod test"),
+                   "pod_length": _show_as("pod length", "mm", PER_MM, ".2f"),
+                   "f_n": _show_as("f_n", "Hz", format=".1f"),
+                   "zeta": _show_as("ζ", format=".4f"),
+                   "k_t": _show_as("K_T", "MN/m", 1e-6, ".1f"),
+                   "c_t": _show_as("C_T", "N s/m", format=".4g")})
 
 
 def _frequency_units(prefix: Mapping[str, str]) -> dict[str, str]:
@@ -139,7 +199,7 @@ def _frequency_units(prefix: Mapping[str, str]) -> dict[str, str]:
     return units
 
 
-def _natural_table(study: PlatformStudy) -> _Table:
+def _natural_table(study: PlatformStudy) -> Table:
     rows = []
     for configuration, modes in zip(study.configurations, study.modes, strict=True):
         freq = _by_label(modes.labels, modes.f_n)
@@ -153,11 +213,14 @@ def _natural_table(study: PlatformStudy) -> _Table:
         rows.append(row)
     units = _frequency_units({"key": "text", "configuration": "index", "description": "text",
                               "height": "m", "mass": "kg"})
+    display = {f"f_{label}": _show_as(label, "Hz", format=".1f") for label in _LABELS}
+    display |= {f"zeta_{label}": _show_as(f"ζ {label}", "%", 100.0, ".3f") for label in _LABELS}
     return _table("natural_frequencies", "Natural frequencies and modal damping per "
-                  "configuration, by mode label (lowest mode with the label)", units, rows)
+                  "configuration, by mode label (lowest mode with the label)", units, rows,
+                  display)
 
 
-def _modes_table(study: PlatformStudy) -> _Table:
+def _modes_table(study: PlatformStudy) -> Table:
     rows = []
     for configuration, modes in zip(study.configurations, study.modes, strict=True):
         zeta_ss = modes.zeta_state_space
@@ -179,7 +242,11 @@ def _modes_table(study: PlatformStudy) -> _Table:
     units.update({f"shape_{dof}": unit for dof, unit in zip(DOFS, _SHAPE_UNITS, strict=True)})
     return _table("modes", "Modes per configuration: undamped natural frequency, modal "
                   "damping ratio, label by dominant kinetic energy, mass-normalised shape",
-                  units, rows)
+                  units, rows, {
+                      "f_n": _show_as(unit="Hz", format=".2f"),
+                      "zeta": _show_as("ζ (modal)", "%", 100.0, ".3f"),
+                      "zeta_state_space": _show_as("ζ (state space)", "%", 100.0, ".3f"),
+                      "energy_share": _show_as("energy share", "%", 100.0, ".1f")})
 
 
 def _map_rows(fmap: Any, axes: Sequence[str], prefix: str) -> list[dict[str, Any]]:
@@ -206,13 +273,13 @@ def _map_rows(fmap: Any, axes: Sequence[str], prefix: str) -> list[dict[str, Any
 _AXIS_UNITS = {"mass": "kg", "z": "m", "x": "m", "y": "m"}
 
 
-def _map_table(name: str, title: str, fmap: Any, axes: Sequence[str], prefix: str) -> _Table:
+def _map_table(name: str, title: str, fmap: Any, axes: Sequence[str], prefix: str) -> Table:
     units = {"key": "text", **{a: _AXIS_UNITS[a] for a in axes}, "status": "index",
              "status_text": "text", "extrapolated": "text"}
     return _table(name, title, _frequency_units(units), _map_rows(fmap, axes, prefix))
 
 
-def _harmonic_peaks_table(study: PlatformStudy) -> _Table:
+def _harmonic_peaks_table(study: PlatformStudy) -> Table:
     assert study.harmonic is not None  # called only when the study has it
     harmonic = study.harmonic
     rows = []
@@ -226,17 +293,23 @@ def _harmonic_peaks_table(study: PlatformStudy) -> _Table:
             row[f"peak_frequency_{dof}"] = harmonic.peak_frequency[c, d]
         rows.append(row)
     units = {"key": "text", "configuration": "index", "height": "m", "mass": "kg"}
+    display = {"height": _show_as(unit="mm", scale=PER_MM, format=".0f"),
+               "mass": _show_as(unit="kg", format=".1f")}
     for dof, unit in zip(DOFS, DOF_UNITS, strict=True):
         units.update({f"grid_peak_{dof}": unit, f"peak_{dof}": unit,
                       f"peak_frequency_{dof}": "Hz"})
+        shown, scale = ("mm", PER_MM) if unit == "m" else (unit, None)
+        display |= {f"grid_peak_{dof}": _show_as(f"{dof}, 1 Hz grid", shown, scale, ".4g"),
+                    f"peak_{dof}": _show_as(f"{dof}, resolved", shown, scale, ".4g"),
+                    f"peak_frequency_{dof}": _show_as("at", "Hz", format=".2f")}
     case = harmonic.case
     return _table("harmonic_peaks", f"Largest amplitude per DOF under F = {list(case.force)} N, "
                   f"M = {list(case.moment)} N m at the {{P}} origin, {case.f_min:g}-"
                   f"{case.f_max:g} Hz: on the {case.f_step:g} Hz grid (grid_peak) and with the "
-                  "resonances resolved (peak, at peak_frequency)", units, rows)
+                  "resonances resolved (peak, at peak_frequency)", units, rows, display)
 
 
-def _harmonic_response_table(study: PlatformStudy) -> _Table:
+def _harmonic_response_table(study: PlatformStudy) -> Table:
     assert study.harmonic is not None  # called only when the study has it
     harmonic = study.harmonic
     amplitude = harmonic.amplitude
@@ -253,7 +326,7 @@ def _harmonic_response_table(study: PlatformStudy) -> _Table:
                   f"{case.mass:g} kg (FRFs: {UFF_NAME})", units, rows)
 
 
-def _resonance_table(study: PlatformStudy) -> _Table:
+def _resonance_table(study: PlatformStudy) -> Table:
     assert study.milling is not None  # called only when the study has it
     milling = study.milling
     table = milling.resonances
@@ -282,7 +355,7 @@ def _resonance_table(study: PlatformStudy) -> _Table:
 
 
 def _ranges_table(study: PlatformStudy, name: str, title: str, values: NDArray[np.float64],
-                  unit_of: Sequence[str], extra: Any = None) -> _Table:
+                  unit_of: Sequence[str], extra: Any = None) -> Table:
     """One row per cut, ``<dof>_min`` / ``<dof>_max`` columns (and ``extra(o, d)`` ones)."""
     assert study.milling is not None  # called only when the study has it
     rows = []
@@ -318,23 +391,17 @@ def _vibration_extra(study: PlatformStudy) -> Any:
     return extra
 
 
-def _bands(mask: NDArray[np.bool_], speeds: NDArray[np.float64]) -> list[tuple[float, float]]:
-    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
-    starts, stops = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0] - 1
-    return [(float(speeds[a]), float(speeds[b])) for a, b in zip(starts, stops, strict=True)]
-
-
-def _safe_tables(study: PlatformStudy) -> tuple[_Table, _Table]:
+def _safe_tables(study: PlatformStudy) -> tuple[Table, Table]:
     assert study.milling is not None  # called only when the study has it
     safe = study.milling.safe_map
     sweep = safe.sweep
     speeds = sweep.spindle_speed_rpm
     forced = safe.safe_fraction(include_chatter=False)
     total = safe.safe_fraction()
-    summary, bands = [], []
+    summary = []
     for c, configuration in enumerate(study.configurations):
         for o, operation in enumerate(sweep.operations):
-            found = _bands(safe.forced_safe[c, o], speeds)
+            found = safe.bands(c, o, include_chatter=False)
             top = found[-1][0] if found and found[-1][1] == speeds[-1] else None
             summary.append({
                 "key": f"c{configuration.number}-{operation}",
@@ -342,27 +409,63 @@ def _safe_tables(study: PlatformStudy) -> tuple[_Table, _Table]:
                 "height": configuration.height, "mass": configuration.mass,
                 "safe_fraction_forced": forced[c, o], "safe_fraction": total[c, o],
                 "n_bands_forced": len(found), "safe_above": top})
-            for b, (low, high) in enumerate(found):
-                bands.append({"key": f"c{configuration.number}-{operation}-b{b + 1:03d}",
-                              "configuration": configuration.number, "operation": operation,
-                              "from": low, "to": high})
-    limit = f"translation amplitude <= {safe.limit:g} m"
-    if safe.rotation_limit is not None:
-        limit += f", rotation <= {safe.rotation_limit:g} rad"
+    limit = _limit_text(safe)
     summary_table = _table(
         "safe_map", f"Safe-operation map ({limit}): share of the uniform spindle-speed grid "
         "that is safe from forced vibration alone and with the chatter limit, number of safe "
         "bands and the speed above which the cut stays safe", {
             "key": "text", "configuration": "index", "operation": "text", "height": "m",
             "mass": "kg", "safe_fraction_forced": "1", "safe_fraction": "1",
-            "n_bands_forced": "1", "safe_above": "rpm"}, summary)
-    band_table = _table("safe_bands", f"Spindle-speed bands safe from forced vibration ({limit})",
-                        {"key": "text", "configuration": "index", "operation": "text",
-                         "from": "rpm", "to": "rpm"}, bands)
-    return summary_table, band_table
+            "n_bands_forced": "1", "safe_above": "rpm"}, summary, {
+            "safe_fraction_forced": _show_as("safe, forced vibration", "%", 100.0, ".1f"),
+            "safe_fraction": _show_as("safe, with chatter", "%", 100.0, ".1f"),
+            "n_bands_forced": _show_as("safe bands"),
+            "safe_above": _show_as("safe above", "rpm", format=".0f")})
+    numbers = [configuration.number for configuration in study.configurations]
+    return summary_table, safe_bands_table(safe, numbers, include_chatter=False)
 
 
-def _chatter_table(study: PlatformStudy) -> _Table:
+def _limit_text(safe: SafeOperationMap) -> str:
+    limit = f"translation amplitude <= {safe.limit:g} m"
+    if safe.rotation_limit is not None:
+        limit += f", rotation <= {safe.rotation_limit:g} rad"
+    return limit
+
+
+def safe_bands_table(safe: SafeOperationMap, numbers: Sequence[int], *,
+                     include_chatter: bool) -> Table:
+    """The ``safe_bands`` table: one row per safe spindle-speed band of a configuration and cut.
+
+    Parameters
+    ----------
+    safe : SafeOperationMap
+    numbers : sequence of int
+        Number of each configuration of ``safe.sweep`` (distinct; Table 2's 1-6 there).
+    include_chatter : bool
+        Bands safe from forced vibration and chatter (when the map has chatter limits), or
+        from forced vibration alone.
+
+    Returns
+    -------
+    Table
+        Columns ``key``, ``configuration`` [index], ``operation``, ``from``, ``to`` [rpm].
+    """
+    chatter = include_chatter and safe.chatter_limit is not None
+    rows = []
+    for c, number in enumerate(numbers):
+        for o, operation in enumerate(safe.sweep.operations):
+            for b, (low, high) in enumerate(safe.bands(c, o, include_chatter=chatter)):
+                rows.append({"key": f"c{number}-{operation}-b{b + 1:03d}",
+                             "configuration": number, "operation": operation,
+                             "from": low, "to": high})
+    criterion = "forced vibration and chatter" if chatter else "forced vibration"
+    limit = _limit_text(safe) + (", axial depth below the chatter limit" if chatter else "")
+    return _table("safe_bands", f"Spindle-speed bands safe from {criterion} ({limit})",
+                  {"key": "text", "configuration": "index", "operation": "text",
+                   "from": "rpm", "to": "rpm"}, rows)
+
+
+def _chatter_table(study: PlatformStudy) -> Table:
     assert study.milling is not None  # called only when the study has it
     milling = study.milling
     rows = []
@@ -381,7 +484,10 @@ def _chatter_table(study: PlatformStudy) -> _Table:
     return _table("chatter", "Chatter at the tool point: absolute stable axial depth and the "
                   "share of the uniform spindle-speed grid where the cut's depth is stable", {
                       "key": "text", "configuration": "index", "operation": "text",
-                      "axial_depth": "m", "critical_depth": "m", "stable_fraction": "1"}, rows)
+                      "axial_depth": "m", "critical_depth": "m", "stable_fraction": "1"}, rows, {
+                      "axial_depth": _show_as("cut depth", "mm", PER_MM, ".3g"),
+                      "critical_depth": _show_as("absolute stable depth", "mm", PER_MM, ".3g"),
+                      "stable_fraction": _show_as("stable share", "%", 100.0, ".1f")})
 
 
 def _comparison_key(row: Any) -> str:
@@ -391,7 +497,11 @@ def _comparison_key(row: Any) -> str:
     return f"t{row.table}-{case}-{row.quantity.replace(' ', '_')}-{row.statistic}"
 
 
-def _comparison_table(study: PlatformStudy) -> _Table:
+def _signed_percent(value: float) -> str:
+    return f"{value * 100:+.1f} %"
+
+
+def _comparison_table(study: PlatformStudy) -> Table:
     rows = [{"key": _comparison_key(r), "table": r.table, "case": r.case,
              "quantity": r.quantity, "statistic": r.statistic, "basis": r.basis,
              "unit": r.unit, "paper": r.paper, "paper_fem": r.paper_fem, "ours": r.ours,
@@ -401,10 +511,14 @@ def _comparison_table(study: PlatformStudy) -> _Table:
                   {"key": "text", "table": "index", "case": "text", "quantity": "text",
                    "statistic": "text", "basis": "text", "unit": "text",
                    "paper": "unit of the row", "paper_fem": "unit of the row",
-                   "ours": "unit of the row", "deviation": "1", "ratio": "1"}, rows)
+                   "ours": "unit of the row", "deviation": "1", "ratio": "1"}, rows, {
+                   "paper": _show_as("paper"), "paper_fem": _show_as("paper FEM"),
+                   "ours": _show_as("ours"), "basis": _show_as("ours is"),
+                   "deviation": _show_as("deviation", format=_signed_percent),
+                   "ratio": _show_as("ours / paper", format=".3g")})
 
 
-def _coverage_table(study: PlatformStudy) -> _Table:
+def _coverage_table(study: PlatformStudy) -> Table:
     rows = [{"key": f"s{i + 1}", "pose": c.name, "height": c.height,
              "pod_length_min": float(c.pod_lengths.min()),
              "pod_length_max": float(c.pod_lengths.max()), "status": c.status,
@@ -417,7 +531,7 @@ def _coverage_table(study: PlatformStudy) -> _Table:
                    "pod_length_max": "m", "status": "text", "computed": "text"}, rows)
 
 
-def platform_tables(study: PlatformStudy) -> dict[str, _Table]:
+def platform_tables(study: PlatformStudy) -> dict[str, Table]:
     """The tables of :data:`TABLES`, built from the study (rounded, keyed rows)."""
     tables = [
         _pods_table(study), _natural_table(study), _modes_table(study),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,7 @@ from hexvib.report.tables import (
     _LABELS,
     TABLES,
     UFF_NAME,
-    _Table,
+    Table,
     platform_tables,
 )
 from hexvib.report.text import (
@@ -66,26 +67,33 @@ def _data(report: HtmlReport, written: Sequence[str], *names: str) -> None:
                        if file in written])
 
 
-def _columns(table: _Table, names: Sequence[str]) -> list[str]:
+def _columns(table: Table, names: Sequence[str]) -> list[str]:
     return [n for n in names if n in table.units]
 
 
-def _show(report: HtmlReport, table: _Table, columns: Sequence[str], *,
-          rows: Sequence[Mapping[str, Any]] | None = None, headers: Mapping[str, str] = {},
-          units: Mapping[str, str] = {}, formats: Mapping[str, Any] = {},
-          scale: Mapping[str, float] = {}, caption: str, id: str | None = None) -> None:
+def _show(report: HtmlReport, table: Table, columns: Sequence[str], *,
+          rows: Sequence[Mapping[str, Any]] | None = None,
+          overrides: Mapping[str, Mapping[str, Any]] | None = None, caption: str,
+          id: str | None = None) -> None:
+    """Show ``columns`` of ``table`` as its column specifications say (``overrides``: a few
+    :class:`~hexvib.report.tables.Column` fields replaced per column)."""
     chosen = list(table.rows if rows is None else rows)
+    headers: dict[str, str] = {}
+    units: dict[str, str] = {}
+    formats: dict[str, Any] = {}
+    scale: dict[str, float] = {}
+    for name in columns:
+        spec = replace(table.column[name], **(overrides or {}).get(name, {}))
+        for target, value in ((headers, spec.header), (units, spec.display_unit),
+                              (formats, spec.format), (scale, spec.scale)):
+            if value is not None:
+                target[name] = value
+    report.table(chosen, columns=list(columns), headers=headers, units=units,
+                 formats=formats, scale=scale, row_keys=[r["key"] for r in chosen],
+                 key_prefix=table.name, caption=caption, id=id)
 
-    def shown(mapping: Mapping[str, Any]) -> dict[str, Any]:
-        return {k: v for k, v in mapping.items() if k in columns}
 
-    report.table(chosen, columns=list(columns), headers=shown(headers), units=shown(units),
-                 formats=shown(formats), scale=shown(scale),
-                 row_keys=[r["key"] for r in chosen], key_prefix=table.name, caption=caption,
-                 id=id)
-
-
-def _comparison_section(report: HtmlReport, table: _Table, number: int, *, unit: str | None,
+def _comparison_section(report: HtmlReport, table: Table, number: int, *, unit: str | None,
                         percent: bool, caption: str) -> None:
     rows = [r for r in table.rows if r["table"] == number]
     columns = ["case", "quantity", "statistic", "basis", "paper", "paper_fem", "ours",
@@ -96,23 +104,16 @@ def _comparison_section(report: HtmlReport, table: _Table, number: int, *, unit:
         columns.remove("statistic")
     if len({r["case"] for r in rows}) == 1:
         columns.remove("case")
-    shown_unit: dict[str, str] = {} if unit is None else {
-        c: unit for c in ("paper", "paper_fem", "ours") if c in columns}
+    # the paper's tables differ in unit and precision: the values' display is per table
     number_format = {3: ".1f", 5: ".4g"}.get(number, ".3e")
-    formats: dict[str, Any] = {c: number_format for c in ("paper", "paper_fem", "ours")
-                               if c in columns}
-    if percent:
-        formats["deviation"] = lambda v: f"{v * 100:+.1f} %"
-    else:
-        formats["ratio"] = ".3g"
-    _show(report, table, columns, rows=rows,
-          headers={"paper": "paper", "paper_fem": "paper FEM", "ours": "ours",
-                   "deviation": "deviation", "ratio": "ours / paper", "basis": "ours is",
-                   "quantity": "paper row" if number == 3 else "DOF"},
-          units=shown_unit, formats=formats, caption=caption, id=f"table{number}-comparison")
+    overrides: dict[str, dict[str, Any]] = {
+        c: {"display_unit": unit, "format": number_format} for c in ("paper", "paper_fem", "ours")}
+    overrides["quantity"] = {"header": "paper row" if number == 3 else "DOF"}
+    _show(report, table, columns, rows=rows, overrides=overrides, caption=caption,
+          id=f"table{number}-comparison")
 
 
-def _build(study: PlatformStudy, tables: Mapping[str, _Table],
+def _build(study: PlatformStudy, tables: Mapping[str, Table],
            files: Sequence[tuple[str, str, str]], provenance: Mapping[str, Any],
            figures: Mapping[str, RenderedFigure], nav: Sequence[tuple[str, str]] = ()
            ) -> HtmlReport:
@@ -180,13 +181,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
     report.paragraph("Equivalent pod stiffness K_T and damping C_T at the tested pod lengths; "
                      f"between them the table interpolates ({study.pods.interpolation}).")
     _show(report, tables["pods"], _columns(tables["pods"], [
-        "label", "pod_length", "f_n", "zeta", "k_t", "c_t"]),
-        headers={"label": "pod test", "pod_length": "pod length", "f_n": "f_n",
-                 "zeta": "ζ", "k_t": "K_T", "c_t": "C_T"},
-        units={"pod_length": "mm", "f_n": "Hz", "k_t": "MN/m", "c_t": "N s/m"},
-        scale={"pod_length": PER_MM, "k_t": 1e-6},
-        formats={"pod_length": ".2f", "f_n": ".1f", "zeta": ".4f", "k_t": ".1f", "c_t": ".4g"},
-        caption="Pod table")
+        "label", "pod_length", "f_n", "zeta", "k_t", "c_t"]), caption="Pod table")
     report.figure(figures["pods"], "K_T(L) and C_T(L) with the interpolation "
                   "used for every pod length", dpi=_DPI)
 
@@ -198,11 +193,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
                      "modal damping ratio from the pods' C_T.")
     labels = [f"f_{label}" for label in _LABELS]
     _show(report, natural, ["configuration", "description", *labels, "zeta_x", "zeta_z"],
-          headers={f"f_{label}": label for label in _LABELS} | {
-              "zeta_x": "ζ x", "zeta_z": "ζ z"},
-          units={c: "Hz" for c in labels} | {"zeta_x": "%", "zeta_z": "%"},
-          formats={c: ".1f" for c in labels} | {"zeta_x": ".3f", "zeta_z": ".3f"},
-          scale={"zeta_x": 100.0, "zeta_z": 100.0}, caption="Natural frequencies by mode")
+          caption="Natural frequencies by mode")
     report.section("Comparison with paper Table 3", id="table3", level=3)
     _data(report, written, "comparison")
     report.paragraph(_table3_text(study))
@@ -212,12 +203,6 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
     modes = tables["modes"]
     _show(report, modes, ["configuration", "mode", "label", "f_n", "zeta",
                           "zeta_state_space", "energy_share"],
-          headers={"zeta": "ζ (modal)", "zeta_state_space": "ζ (state space)",
-                   "energy_share": "energy share"},
-          units={"f_n": "Hz", "zeta": "%", "zeta_state_space": "%", "energy_share": "%"},
-          formats={"f_n": ".2f", "zeta": ".3f", "zeta_state_space": ".3f",
-                   "energy_share": ".1f"},
-          scale={"zeta": 100.0, "zeta_state_space": 100.0, "energy_share": 100.0},
           caption="Every mode; mode shapes in modes.csv / modes.json")
 
     report.section("Frequency maps over pose and payload", id="maps")
@@ -269,17 +254,6 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
         _show(report, peaks, ["configuration", "height", "mass", "grid_peak_u_x", "peak_u_x",
                               "peak_frequency_u_x", "grid_peak_u_z", "peak_u_z",
                               "peak_frequency_u_z"],
-              headers={"grid_peak_u_x": "u_x, 1 Hz grid", "peak_u_x": "u_x, resolved",
-                       "peak_frequency_u_x": "at", "grid_peak_u_z": "u_z, 1 Hz grid",
-                       "peak_u_z": "u_z, resolved", "peak_frequency_u_z": "at"},
-              units={"height": "mm", "mass": "kg", "grid_peak_u_x": "mm", "peak_u_x": "mm",
-                     "peak_frequency_u_x": "Hz", "grid_peak_u_z": "mm", "peak_u_z": "mm",
-                     "peak_frequency_u_z": "Hz"},
-              scale={"height": PER_MM, "grid_peak_u_x": PER_MM, "peak_u_x": PER_MM,
-                     "grid_peak_u_z": PER_MM, "peak_u_z": PER_MM},
-              formats={"height": ".0f", "mass": ".1f", "peak_frequency_u_x": ".2f",
-                       "peak_frequency_u_z": ".2f", "grid_peak_u_x": ".4g", "peak_u_x": ".4g",
-                       "grid_peak_u_z": ".4g", "peak_u_z": ".4g"},
               caption="Largest amplitude under the Section 4 load at every configuration")
         report.section("Comparison with paper Table 4", id="table4", level=3)
         _data(report, written, "comparison")
@@ -328,13 +302,6 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
         _show(report, safe_table, ["configuration", "operation", "safe_fraction_forced",
                                    "safe_fraction", "n_bands_forced", "safe_above"],
               rows=shown_rows,
-              headers={"safe_fraction_forced": "safe, forced vibration",
-                       "safe_fraction": "safe, with chatter", "n_bands_forced": "safe bands",
-                       "safe_above": "safe above"},
-              units={"safe_fraction_forced": "%", "safe_fraction": "%", "safe_above": "rpm"},
-              scale={"safe_fraction_forced": 100.0, "safe_fraction": 100.0},
-              formats={"safe_fraction_forced": ".1f", "safe_fraction": ".1f",
-                       "safe_above": ".0f"},
               caption="Share of the spindle-speed range that is safe (every cut and the bands: "
               "safe_map.csv, safe_bands.csv)")
 
@@ -353,13 +320,6 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
             _show(report, chatter, ["configuration", "operation", "axial_depth", "critical_depth",
                                     "stable_fraction"],
                   rows=[r for r in chatter.rows if r["operation"] in distinct],
-                  headers={"axial_depth": "cut depth", "critical_depth": "absolute stable depth",
-                           "stable_fraction": "stable share"},
-                  units={"axial_depth": "mm", "critical_depth": "mm", "stable_fraction": "%"},
-                  scale={"axial_depth": PER_MM, "critical_depth": PER_MM,
-                         "stable_fraction": 100.0},
-                  formats={"axial_depth": ".3g", "critical_depth": ".3g",
-                           "stable_fraction": ".1f"},
                   caption="Chatter limits at the tool point")
 
     report.section("Machine-readable outputs", id="outputs")
@@ -394,7 +354,7 @@ def _folder(out_dir: str | Path) -> Path:
     return folder
 
 
-def _write_data(study: PlatformStudy, folder: Path, tables: Mapping[str, _Table],
+def _write_data(study: PlatformStudy, folder: Path, tables: Mapping[str, Table],
                 inputs: Sequence[str | Path]) -> dict[str, str]:
     digests = {}
     for name in TABLES:

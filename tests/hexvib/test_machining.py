@@ -287,6 +287,37 @@ def test_cli_map_writes_tables_with_units(tmp_path, capsys):
         assert (tmp_path / name).stat().st_size > 0
     assert "[m]" in (tmp_path / "table6_vibration_ranges.csv").read_text().splitlines()[1]
     assert "safe share" in capsys.readouterr().out
+    # safe_bands.csv has the report's columns; configuration is the Table 2 number
+    bands = (tmp_path / "safe_bands.csv").read_text().splitlines()
+    assert bands[1] == "key,configuration [index],operation,from [rpm],to [rpm]"
+    assert {line.split(",")[1] for line in bands[2:]} == {"1", "6"}
+    assert [c["number"] for c in report["configurations"]] == [1, 6]
+
+
+def test_cli_map_safe_bands_are_the_safe_map_bands(tmp_path):
+    """The CSV lists exactly SafeOperationMap.bands (chatter included) of each grid point."""
+    import json
+
+    out = tmp_path / "grid"
+    args = ["map", "--heights", "760", "880", "--masses", "60", "--operations", "roughing-up",
+            "--rpm", "1000", "6000", "50", "--output", str(out)]
+    assert _cli(args) == 0
+    rows = [line.split(",") for line in (out / "safe_bands.csv").read_text().splitlines()[2:]]
+    assert len({row[0] for row in rows}) == len(rows)  # keys unique over the grid
+    numbers = [c["number"] for c in json.loads((out / "map.json").read_text())["configurations"]]
+    assert numbers == [1, 2]
+    dynamics = [PlatformDynamics.from_configuration(TableConfiguration(
+        number=n, label="", pose=Pose.from_mm_deg(0, 0, z), mass=60.0))
+        for n, z in zip(numbers, (760.0, 880.0), strict=True)]
+    cut = [paper_condition("roughing", "up")]
+    sweep = sweep_spindle_speed(dynamics, cut, (1000.0, 6000.0, 50.0))
+    limits, _ = chatter_limits(dynamics, cut, sweep.spindle_speed_rpm)
+    safe = safe_operation_map(sweep, limit=1e-5, chatter_limit=limits, axial_depth=[4e-3])
+    expected = [(str(n), "roughing-up") for c, n in enumerate(numbers) for _ in safe.bands(c, 0)]
+    assert [(r[1], r[2]) for r in rows] == expected
+    speeds = [speed for c in range(2) for band in safe.bands(c, 0) for speed in band]
+    written = [float(v) for r in rows for v in r[3:]]
+    assert written == pytest.approx(speeds, rel=1e-11)  # the tables keep 12 significant digits
 
 
 def test_cli_milling_json_and_errors(tmp_path, capsys):
