@@ -34,7 +34,6 @@ __all__ = [
     "plot_mode_shapes",
     "plot_platform_modes",
     "plot_safe_operation_map",
-    "plot_stability_lobes",
     "plot_sweep",
     "plot_vibration_ranges",
     "plot_workspace_map",
@@ -717,78 +716,6 @@ def plot_vibration_ranges(
         ax.set_title(title)
     return fig
 
-
-def plot_stability_lobes(
-    lobes: Any,
-    *,
-    speeds: ArrayLike | None = None,
-    operating: tuple[ArrayLike, ArrayLike] | None = None,
-    depth_unit: str = "mm",
-    depth_scale: float = PER_MM,
-    ax: Axes | None = None,
-    title: str | None = None,
-) -> Figure:
-    """Chatter stability lobes: limiting axial depth against spindle speed.
-
-    Parameters
-    ----------
-    lobes : StabilityLobes
-        From :func:`hexvib.chatter.stability_lobes`, or any object with
-        ``spindle_speed_rpm`` (n_eig, n_lobes, n_freq) [rpm] and ``depth_limit``
-        (n_eig, n_freq) [m]; ``limit_at(speeds)`` is used for the envelope.
-    speeds : array_like, optional
-        Spindle speeds [rpm] at which the stability limit (lower envelope) is drawn and the
-        stable region below it shaded; also the x range of the plot.
-    operating : (array_like, array_like), optional
-        Operating points as (spindle speeds [rpm], axial depths [m]).
-    depth_unit : str
-        Display unit of the depth.
-    depth_scale : float
-        Display factor of the depth (``1e3``: mm).
-    ax : Axes, optional
-        Axes to draw into.
-    title : str, optional
-        Axes title.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    speed = np.asarray(lobes.spindle_speed_rpm, dtype=float)
-    depth = np.asarray(lobes.depth_limit, dtype=float)
-    if speed.ndim != 3 or depth.shape != (speed.shape[0], speed.shape[2]):
-        raise ValueError(f"spindle_speed_rpm {speed.shape} and depth_limit {depth.shape} do "
-                         "not match (n_eig, n_lobes, n_freq) / (n_eig, n_freq)")
-    if ax is None:
-        fig = _new_figure((8.0, 4.8))
-        ax = fig.add_subplot()
-    else:
-        fig = ax.figure
-    for e in range(speed.shape[0]):
-        for k in range(speed.shape[1]):
-            ax.plot(speed[e, k], depth[e] * depth_scale, color="0.55", lw=0.7,
-                    label="lobes" if e == 0 and k == 0 else None)
-    if speeds is not None:
-        grid = np.asarray(speeds, dtype=float)
-        envelope = np.asarray(lobes.limit_at(grid), dtype=float) * depth_scale
-        ax.plot(grid, envelope, color="tab:blue", lw=2.0, label="stability limit")
-        ax.fill_between(grid, 0.0, np.nan_to_num(envelope, nan=0.0), color="tab:green",
-                        alpha=0.15, lw=0, label="stable")
-        ax.set_xlim(grid[0], grid[-1])
-        finite = envelope[np.isfinite(envelope)]
-        if finite.size:
-            ax.set_ylim(0.0, 4.0 * float(np.min(finite)))  # a few times the absolute limit
-    if operating is not None:
-        ax.plot(np.asarray(operating[0], dtype=float),
-                np.asarray(operating[1], dtype=float) * depth_scale, "k*", ms=10, ls="none",
-                label="operating point")
-    ax.set_xlabel("spindle speed [rpm]")
-    ax.set_ylabel(f"axial depth of cut [{depth_unit}]")
-    ax.grid(True, alpha=0.35)
-    ax.legend(fontsize="small", loc="upper right")
-    if title:
-        ax.set_title(title)
-    return fig
 
 
 # -- adapters ----------------------------------------------------------------------------------

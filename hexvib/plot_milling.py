@@ -112,22 +112,38 @@ def plot_spindle_sweep(sweep: SpindleSweep, configuration: int = 0) -> Figure:
 
 
 def plot_stability_lobes(lobes: StabilityLobes, spindle_speed_rpm: ArrayLike, *,
-                         axial_depths: dict[str, float] | None = None) -> Figure:
+                         axial_depths: dict[str, float] | None = None,
+                         show_lobes: bool = False,
+                         operating: tuple[ArrayLike, ArrayLike] | None = None) -> Figure:
     """Chatter stability limit (lower envelope of the lobes) against spindle speed.
+
+    Depths in mm on a logarithmic axis, speeds in rpm.
 
     Parameters
     ----------
     lobes : StabilityLobes
+        From :func:`hexvib.chatter.stability_lobes`.
     spindle_speed_rpm : array_like
-        Speeds to draw [rpm].
+        Speeds to draw [rpm]; they set the x range.
     axial_depths : dict, optional
         Cuts to mark as horizontal lines, name -> axial depth [m]; roughing and finishing
         each have their own colour and line style (:data:`_CUT_STYLES`), in the legend.
+    show_lobes : bool
+        Also draw every lobe ``k`` of every eigenvalue (thin grey lines).
+    operating : (array_like, array_like), optional
+        Operating points as (spindle speeds [rpm], axial depths [m]), drawn as stars.
     """
     speeds = np.asarray(spindle_speed_rpm, dtype=float)
     limit = lobes.limit_at(speeds)
     fig = _figure((8.0, 4.5))
     ax = fig.add_subplot()
+    if show_lobes:
+        lobe_speed = np.asarray(lobes.spindle_speed_rpm, dtype=float)
+        for e in range(lobe_speed.shape[0]):
+            for k in range(lobe_speed.shape[1]):
+                ax.plot(lobe_speed[e, k], lobes.depth_limit[e] * PER_MM, color="0.55", lw=0.7,
+                        label="lobes" if e == 0 and k == 0 else None)
+        ax.set_xlim(speeds[0], speeds[-1])
     ax.semilogy(speeds, np.where(np.isfinite(limit), limit, np.nan) * PER_MM, color="k",
                 linewidth=0.8, label="stability limit")
     ax.axhline(lobes.critical_depth * PER_MM, color="grey", linestyle=":",
@@ -136,6 +152,10 @@ def plot_stability_lobes(lobes: StabilityLobes, spindle_speed_rpm: ArrayLike, *,
         colour, style = _CUT_STYLES.get(name, _OTHER_STYLES[k % len(_OTHER_STYLES)])
         ax.axhline(depth * PER_MM, color=colour, linestyle=style, linewidth=1.4,
                    label=f"{name}: a = {depth * PER_MM:g} mm")
+    if operating is not None:
+        ax.plot(np.asarray(operating[0], dtype=float),
+                np.asarray(operating[1], dtype=float) * PER_MM, "k*", ms=10, ls="none",
+                label="operating point")
     ax.set_xlabel("spindle speed [rpm]")
     ax.set_ylabel("axial depth [mm]")
     ax.legend(fontsize="small")

@@ -322,17 +322,23 @@ class _Lobes:
 
     spindle_speed_rpm = np.array([[[3000.0, 4000.0, 5000.0], [1500.0, 2000.0, 2500.0]]])
     depth_limit = np.array([[4e-3, 2e-3, 4e-3]])
+    critical_depth = 2e-3
 
     def limit_at(self, speeds):
         return np.full(np.shape(speeds), 2e-3)
 
 
 def test_plot_stability_lobes_draws_lobes_envelope_and_points():
+    from hexvib.plot_milling import plot_stability_lobes
+
     speeds = np.linspace(1000.0, 6000.0, 11)
-    fig = plot.plot_stability_lobes(_Lobes(), speeds=speeds, operating=([3500.0], [1e-3]))
+    fig = plot_stability_lobes(_Lobes(), speeds, show_lobes=True, operating=([3500.0], [1e-3]),
+                               axial_depths={"roughing-up": 4e-3})
     ax = fig.axes[0]
     assert ax.get_xlabel() == "spindle speed [rpm]"
-    assert ax.get_ylabel() == "axial depth of cut [mm]"
+    assert ax.get_ylabel() == "axial depth [mm]"
+    assert ax.get_yscale() == "log"
+    assert ax.get_xlim() == pytest.approx((1000.0, 6000.0))
     lines = ax.get_lines()
     np.testing.assert_array_equal(lines[1].get_xdata(), [1500.0, 2000.0, 2500.0])
     np.testing.assert_allclose(lines[1].get_ydata(), [4.0, 2.0, 4.0], rtol=1e-12)  # mm
@@ -340,7 +346,8 @@ def test_plot_stability_lobes_draws_lobes_envelope_and_points():
     np.testing.assert_allclose(envelope.get_ydata(), 2.0, rtol=1e-12)
     point = next(ln for ln in lines if ln.get_label() == "operating point")
     np.testing.assert_allclose(point.get_ydata(), [1.0], rtol=1e-12)
-    assert ax.get_ylim() == pytest.approx((0.0, 8.0))  # 4x the absolute limit
+    cut = next(ln for ln in lines if ln.get_label() == "roughing-up: a = 4 mm")
+    np.testing.assert_allclose(cut.get_ydata(), [4.0, 4.0], rtol=1e-12)
     assert _png_bytes(fig).startswith(PNG_MAGIC)
 
 
@@ -360,9 +367,13 @@ def test_plot_stability_lobes_of_real_chatter_result():
               estimator="model")
     lobes = chatter.stability_lobes(frf, paper_condition("roughing", "up"), n_lobes=5)
     speeds = np.linspace(1000.0, 20000.0, 200)
-    fig = plot.plot_stability_lobes(lobes, speeds=speeds)
+    from hexvib.plot_milling import plot_stability_lobes
+
+    fig = plot_stability_lobes(lobes, speeds)
     envelope = next(ln for ln in fig.axes[0].get_lines() if ln.get_label() == "stability limit")
-    np.testing.assert_allclose(envelope.get_ydata(), lobes.limit_at(speeds) * 1e3, rtol=1e-12)
+    limit = lobes.limit_at(speeds)
+    np.testing.assert_allclose(envelope.get_ydata(), np.where(np.isfinite(limit), limit, np.nan)
+                               * 1e3, rtol=1e-12)
     assert _png_bytes(fig).startswith(PNG_MAGIC)
 
 
