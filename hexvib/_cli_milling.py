@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from hexvib._cliopts import MASS_KG, add_model_arguments, check_mass, model_inputs, point_mm
 from hexvib.configurations import PAPER_CONFIGURATIONS, PAPER_OPERATIONS, TableConfiguration
 from hexvib.dynamics import PlatformDynamics
 from hexvib.errors import MillingInputError
@@ -49,7 +50,6 @@ def _write(text: str) -> None:
 
 # -- inputs ------------------------------------------------------------------------------
 def _add_common(parser: argparse.ArgumentParser) -> None:
-    from hexvib.cli import add_model_arguments, point_mm
 
     parser.add_argument("--rpm", nargs=3, type=real(low=0.0, low_open=True, unit="rpm"),
                         default=(200.0, 20000.0, 1.0), metavar=("FROM", "TO", "STEP"),
@@ -102,7 +102,6 @@ def _dynamics(args: argparse.Namespace, configurations: list[TableConfiguration]
     """Dynamics per configuration, the model inputs and the configurations computed; with a
     ``skipped`` list, a configuration outside the workspace or the pod table's tested range is
     listed there (one line) instead of raising, as long as another one is computed."""
-    from hexvib.cli import check_mass, model_inputs
     from hexvib.errors import WorkspaceError
     from hexvib.model import PlatformModel
     from modalid.errors import ExtrapolationError
@@ -409,7 +408,6 @@ def _skipped_exit(skipped: list[str]) -> int:
 
 def add_milling_parsers(subparsers: Any) -> None:
     """Add ``milling`` and ``map`` to a ``hexvib`` subparsers object."""
-    from hexvib.cli import MASS_KG
 
     milling = subparsers.add_parser(
         "milling", help="platform vibration under the paper's milling forces",

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from hexvib._cliopts import MASS_KG, add_model_arguments, model_inputs
 from hexvib.errors import HexvibInputError, UpdateConvergenceError
 from modalid._cliargs import integer, real
 
@@ -28,7 +29,6 @@ def _echo(text: str) -> None:
 
 
 def _run_update(args: argparse.Namespace) -> int:
-    from hexvib.cli import model_inputs
     from hexvib.inertia_file import write_inertia_file
     from hexvib.pose import Pose
     from hexvib.update import read_measured_modes, update_inertia
@@ -78,7 +78,6 @@ def _run_update(args: argparse.Namespace) -> int:
 
 def register_update(subparsers: Any) -> None:
     """Add ``hexvib update`` to the ``hexvib`` subcommands."""
-    from hexvib.cli import MASS_KG, add_model_arguments
 
     parser = subparsers.add_parser(
         "update", help="fit the platform inertia to measured modes (model updating)",

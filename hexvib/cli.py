@@ -6,8 +6,8 @@ with one line on stderr and exit code 2.
 
 Adding a subcommand: write ``register(subparsers)`` that calls ``subparsers.add_parser(...)``
 and ``set_defaults(func=run)`` with ``run(args) -> int``, and append ``(name, register)`` to
-:data:`COMMANDS`. :func:`add_model_arguments` and :func:`model_inputs` give the shared
-geometry / pods / mass / inertia options.
+:data:`COMMANDS`. :func:`hexvib._cliopts.add_model_arguments` and
+:func:`hexvib._cliopts.model_inputs` give the shared geometry / pods / mass / inertia options.
 """
 
 from __future__ import annotations
@@ -18,19 +18,25 @@ import io
 import json
 import sys
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from modalid_datasets import dataset_path
 
 from hexvib import __version__
 from hexvib._cli_milling import add_milling_parsers
 from hexvib._cli_update import register_update
+from hexvib._cliopts import (
+    MASS_KG,
+    MAX_POINT_MM,
+    ModelInputs,
+    add_model_arguments,
+    add_pod_range_arguments,
+    check_mass,
+    model_inputs,
+    point_mm,
+)
 from hexvib.errors import HexvibError, HexvibInputError
-from hexvib.geometry import HexapodGeometry
-from hexvib.inertia import PlatformInertia
 from hexvib.modal import STATUS_CODES, ModeLabel, modal_analysis
 from hexvib.model import DOFS, PlatformModel
 from hexvib.pose import Pose
@@ -46,23 +52,12 @@ from modalid._cliargs import (
 )
 from modalid.errors import ModalidError
 from modalid.io.atomic import atomic_write_text
-from modalid.io.podtable import read_podtable_csv
-from modalid.podtable import PodTable
 from modalid.units import DEG, MM, PER_DEG, PER_MM
 
-__all__ = ["COMMANDS", "MASS_KG", "ModelInputs", "add_model_arguments",
-           "add_pod_range_arguments", "build_parser", "check_mass", "main", "model_inputs",
-           "point_mm"]
+__all__ = ["COMMANDS", "build_parser", "main"]
 
-_MAX_POINT_MM = 1e4  # a load / tool point 10 m from {P} is a unit slip (mm), not the table
 _BYTES_PER_LINE = 4096  # harmonic: 6x6 complex FRF, amplitudes and CSV text per line, upper
 _BYTES_PER_POSE = 4096  # sweep: 6x6 matrices, eigen-solution and CSV row per grid point, upper
-
-MASS_KG = real(low=0.0, low_open=True, unit="kg")
-"""Type of every moving-mass option [kg]: finite and > 0 (the payload range is checked next)."""
-
-point_mm = real(low=-_MAX_POINT_MM, high=_MAX_POINT_MM, unit="mm")
-"""Type of a coordinate of a load or tool point in ``{P}`` [mm], within 10 m of the origin."""
 
 _UNITS_MODES = {
     "natural_frequencies": "Hz",
@@ -77,135 +72,6 @@ _UNITS_MODES = {
     "mass": "kg",
     "inertia_about_origin": "kg m^2 (about the {P} origin, {P} axes)",
 }
-
-
-# -- shared model options ---------------------------------------------------------------
-def add_model_arguments(parser: argparse.ArgumentParser, *, single_pose: bool = True) -> None:
-    """Options shared by the subcommands: geometry, pods, mass, inertia, mass form (and pose)."""
-    if single_pose:
-        parser.add_argument("--pose", nargs=6, type=real(), required=True,
-                            metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
-                            help="platform centre position [mm] and angles of R = Rz Ry Rx "
-                                 "[deg], as the paper's Table 2 (e.g. 0 0 930 0 0 0)")
-        parser.add_argument("--mass", type=MASS_KG, required=True, metavar="KG",
-                            help="moving mass, platform plus payload [kg], within the "
-                                 "geometry's payload range (paper: 40.6-90.6 kg)")
-        parser.add_argument("--allow-near-singular", action="store_true",
-                            help="accept a pose whose pod-length error gain exceeds the "
-                                 "singularity margin (docs/hexvib_singularity.md); default: "
-                                 "such a pose is refused")
-    group = parser.add_mutually_exclusive_group()
-    group.add_argument("--inertia", nargs=3, type=real(low=0.0, low_open=True, unit="kg m^2"),
-                       metavar=("IXX", "IYY", "IZZ"),
-                       help="principal inertia of platform plus payload about the {P} origin "
-                            "[kg m^2], each > 0, mass centre at the origin (default: see "
-                            "--payload-shape)")
-    group.add_argument("--inertia-file", type=Path, metavar="FILE",
-                       help="inertia file (JSON, one body per mass, as `hexvib update` writes; "
-                            "docs/hexvib_updating.md)")
-    group.add_argument("--payload-shape", choices=("cube", "scaled"), default="cube",
-                       help="default inertia: 'cube' = bare platform plus a steel cube on its "
-                            "top face (default); 'scaled' = bare platform scaled to the mass")
-    parser.add_argument("--pods", type=Path, nargs="+" if not single_pose else None,
-                        metavar="FILE",
-                        help="pod table CSV (default: the bundled paper Table 1)")
-    parser.add_argument("--geometry", type=Path, metavar="FILE",
-                        help="geometry TOML / JSON (default: the paper's Appendix 1)")
-    add_pod_range_arguments(parser)
-    parser.add_argument("--mass-form", choices=("rigid_body", "paper"), default="paper",
-                        help="M_V block-diagonal as eq. (10) ('paper', default) or with the "
-                             "translation-rotation coupling of an offset mass centre "
-                             "('rigid_body')")
-    parser.add_argument("--json", action="store_true",
-                        help="print JSON (with a units object) instead of text")
-
-
-def add_pod_range_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--extrapolate`` and ``--constant-pods``: what to do beyond the tested pod lengths."""
-    parser.add_argument("--extrapolate", action="store_true",
-                        help="compute poses whose pod lengths are outside the pod table's "
-                             "tested range by continuing its law beyond the end rows (1/K_T "
-                             "and C_T linear in L), marked as extrapolated; default: such "
-                             "poses are reported and not computed")
-    parser.add_argument("--constant-pods", action="store_true",
-                        help="use a one-row pod table's K_T and C_T at every pod length")
-
-
-@dataclass(frozen=True)
-class ModelInputs:
-    """Geometry, pod tables, inertia factory and the input files they came from."""
-
-    geometry: HexapodGeometry
-    pods: tuple[PodTable, ...]
-    inertia_of: Callable[[float], PlatformInertia]
-    inertia_text: str
-    files: tuple[Path, ...]
-
-
-def model_inputs(args: argparse.Namespace) -> ModelInputs:
-    """Read the geometry and pod tables named by :func:`add_model_arguments` options."""
-    files: list[Path] = []
-    if args.geometry is not None:
-        geometry = HexapodGeometry.from_file(args.geometry)
-        files.append(args.geometry)
-    else:
-        geometry = HexapodGeometry.paper()
-    pod_files = args.pods if isinstance(args.pods, list) else (
-        [args.pods] if args.pods is not None else [])
-    if pod_files:
-        pods = tuple(read_podtable_csv(path) for path in pod_files)
-        files.extend(pod_files)
-        if getattr(args, "constant_pods", False):
-            for path, table in zip(pod_files, pods, strict=True):
-                if table.n_rows != 1:
-                    raise HexvibInputError(
-                        f"{path}: --constant-pods needs a one-row pod table; this one has "
-                        f"{table.n_rows} rows ({table.range_text})")
-            pods = tuple(table.as_constant() for table in pods)
-    else:
-        pods = (read_podtable_csv(dataset_path("paper_table1.csv")),)
-    if args.inertia is not None:
-        principal = np.asarray(args.inertia, dtype=np.float64)
-
-        def inertia_of(mass: float) -> PlatformInertia:
-            return PlatformInertia(mass, np.diag(principal), description=(
-                f"given principal inertia {principal.tolist()} kg m^2 about the {{P}} origin"))
-
-        text = f"--inertia {principal.tolist()} kg m^2"
-    elif args.inertia_file is not None:
-        from hexvib.inertia_file import body_for_mass, read_inertia_file
-
-        bodies, inertia_path = read_inertia_file(args.inertia_file), args.inertia_file
-        files.append(inertia_path)
-
-        def inertia_of(mass: float) -> PlatformInertia:
-            return body_for_mass(bodies, mass, inertia_path)
-
-        text = f"--inertia-file {inertia_path}"
-    elif args.payload_shape == "scaled":
-        def inertia_of(mass: float) -> PlatformInertia:
-            return PlatformInertia.paper_default().scaled_to(mass)
-
-        text = "bare platform scaled to the mass"
-    else:
-        inertia_of = PlatformInertia.paper_default
-        text = "bare platform + steel payload cube (PlatformInertia.paper_default)"
-    return ModelInputs(geometry, pods, inertia_of, text, tuple(files))
-
-
-def check_mass(mass: float, geometry: HexapodGeometry, option: str = "--mass") -> None:
-    """The one rule for every moving mass of the command line: inside the payload range.
-
-    Raises
-    ------
-    HexvibInputError
-        If ``mass`` [kg] is outside ``geometry.payload_mass_range`` (names the option).
-    """
-    low, high = geometry.payload_mass_range
-    if not (low - 1e-9 <= mass <= high + 1e-9):
-        raise HexvibInputError(
-            f"{option} {mass:g} kg is outside the geometry's payload range {low:g}-{high:g} kg"
-        )
 
 
 def _single_model(args: argparse.Namespace) -> tuple[PlatformModel, ModelInputs]:
@@ -362,7 +228,7 @@ def _register_harmonic(subparsers: Any) -> None:
     parser.add_argument("--point", nargs=3, type=point_mm, default=[0.0, 0.0, 0.0],
                         metavar=("PX", "PY", "PZ"),
                         help="force application point in {P} [mm], each within "
-                             f"+-{_MAX_POINT_MM:g} mm (default: the {{P}} origin)")
+                             f"+-{MAX_POINT_MM:g} mm (default: the {{P}} origin)")
     parser.add_argument("--fmin", type=real(low=0.0, unit="Hz"), required=True, metavar="HZ",
                         help="first frequency [Hz], >= 0")
     parser.add_argument("--fmax", type=real(low=0.0, low_open=True, unit="Hz"), required=True,

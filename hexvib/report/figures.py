@@ -140,7 +140,7 @@ def _ranges_figure(speeds: NDArray[np.float64], low: NDArray[np.float64],
     return fig
 
 
-def _distinct_cuts(study: PlatformStudy) -> list[int]:
+def distinct_cuts(study: PlatformStudy) -> list[int]:
     """Cuts whose vibration differs from every earlier cut's (up = down milling at a_e = D)."""
     assert study.milling is not None  # called only when the study has it
     amplitude = study.milling.sweep.amplitude
@@ -249,7 +249,7 @@ def platform_figures(study: PlatformStudy, *, dpi: float = FIGURE_DPI
     if milling is None:  # a partly covered study: no milling section
         return figures
     sweep = milling.sweep
-    shown = _distinct_cuts(study)
+    shown = distinct_cuts(study)
     titles = [sweep.operations[o] for o in shown]
     n_config = len(study.configurations)
     amplitude = sweep.amplitude[:, shown, :3]  # (n_config, n_cut, 3, n_speed)

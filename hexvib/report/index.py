@@ -24,7 +24,7 @@ from typing import Any, Literal
 import numpy as np
 
 from hexvib.modal import ModeLabel
-from hexvib.report.figures import _distinct_cuts
+from hexvib.report.figures import distinct_cuts
 from hexvib.report.write import REPORT_NAME
 from hexvib.safemap import speed_bands
 from hexvib.study import PlatformStudy
@@ -137,7 +137,7 @@ def common_safe_bands(study: PlatformStudy) -> list[dict[str, Any]]:
     speeds = safe.sweep.spindle_speed_rpm
     share = safe.safe_fraction(include_chatter=False)
     rows = []
-    for o in _distinct_cuts(study):
+    for o in distinct_cuts(study):
         bands = speed_bands(safe.forced_safe[:, o].all(axis=0), speeds)
         top = bands[-1][0] if bands and bands[-1][1] == speeds[-1] else None
         rows.append({"operation": study.milling.operations[o],

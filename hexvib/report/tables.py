@@ -28,7 +28,7 @@ study has its harmonic case, the milling ones only when it has a milling study).
 
 _SIGNIFICANT = 12
 _ROUND_OFF = 1e-12  # mode-shape components below this share of the largest are round-off
-_LABELS = tuple(label.value for label in ModeLabel)
+MODE_LABELS = tuple(label.value for label in ModeLabel)
 _SHAPE_UNITS = ("kg^-1/2",) * 3 + ("rad kg^-1/2 m^-1",) * 3
 
 
@@ -165,7 +165,7 @@ def _by_label(labels: NDArray[np.str_], values: NDArray[np.float64]) -> dict[str
     Modes are in ascending frequency, so the first hit is the lowest.
     """
     out = {}
-    for label in _LABELS:
+    for label in MODE_LABELS:
         hit = np.nonzero(labels == label)[0]
         out[label] = float(values[hit[0]]) if hit.size else float("nan")
     return out
@@ -194,8 +194,8 @@ def _pods_table(study: PlatformStudy) -> Table:
 
 def _frequency_units(prefix: Mapping[str, str]) -> dict[str, str]:
     units = dict(prefix)
-    units.update({f"f_{label}": "Hz" for label in _LABELS})
-    units.update({f"zeta_{label}": "1" for label in _LABELS})
+    units.update({f"f_{label}": "Hz" for label in MODE_LABELS})
+    units.update({f"zeta_{label}": "1" for label in MODE_LABELS})
     return units
 
 
@@ -208,13 +208,14 @@ def _natural_table(study: PlatformStudy) -> Table:
                                "configuration": configuration.number,
                                "description": configuration.label,
                                "height": configuration.height, "mass": configuration.mass}
-        row.update({f"f_{label}": freq[label] for label in _LABELS})
-        row.update({f"zeta_{label}": zeta[label] for label in _LABELS})
+        row.update({f"f_{label}": freq[label] for label in MODE_LABELS})
+        row.update({f"zeta_{label}": zeta[label] for label in MODE_LABELS})
         rows.append(row)
     units = _frequency_units({"key": "text", "configuration": "index", "description": "text",
                               "height": "m", "mass": "kg"})
-    display = {f"f_{label}": _show_as(label, "Hz", format=".1f") for label in _LABELS}
-    display |= {f"zeta_{label}": _show_as(f"ζ {label}", "%", 100.0, ".3f") for label in _LABELS}
+    display = {f"f_{label}": _show_as(label, "Hz", format=".1f") for label in MODE_LABELS}
+    display |= {f"zeta_{label}": _show_as(f"ζ {label}", "%", 100.0, ".3f")
+                for label in MODE_LABELS}
     return _table("natural_frequencies", "Natural frequencies and modal damping per "
                   "configuration, by mode label (lowest mode with the label)", units, rows,
                   display)
@@ -264,8 +265,8 @@ def _map_rows(fmap: Any, axes: Sequence[str], prefix: str) -> list[dict[str, Any
         row["status"] = int(fmap.status[index])
         row["status_text"] = STATUS_CODES[int(fmap.status[index])]
         row["extrapolated"] = bool(fmap.extrapolated[index])
-        row.update({f"f_{label}": freq[label] for label in _LABELS})
-        row.update({f"zeta_{label}": zeta[label] for label in _LABELS})
+        row.update({f"f_{label}": freq[label] for label in MODE_LABELS})
+        row.update({f"zeta_{label}": zeta[label] for label in MODE_LABELS})
         rows.append(row)
     return rows
 

@@ -9,16 +9,17 @@ from typing import Any
 import numpy as np
 
 from hexvib.model import DOFS
-from hexvib.report.figures import _distinct_cuts
+from hexvib.report.figures import distinct_cuts
 from hexvib.study import PlatformStudy
 from modalid.units import PER_MICRO, PER_MM
 
 
-def _pct(value: float) -> str:
+def pct(value: float) -> str:
+    """A ratio minus one as a signed percentage, ``0.012 -> "+1.2 %"``."""
     return f"{value * 100:+.1f} %"
 
 
-def _span(values: Sequence[float], fmt: str = ".3g") -> str:
+def span(values: Sequence[float], fmt: str = ".3g") -> str:
     """``"low–high"`` of the finite values in ``fmt`` (one number when both print alike)."""
     finite = [v for v in values if math.isfinite(v)]
     if not finite:
@@ -27,12 +28,14 @@ def _span(values: Sequence[float], fmt: str = ".3g") -> str:
     return low if low == high else f"{low}–{high}"
 
 
-def _largest_deviation(rows: Sequence[Any], quantities: Sequence[str]) -> float:
+def largest_deviation(rows: Sequence[Any], quantities: Sequence[str]) -> float:
+    """Largest ``ours / paper - 1`` (by magnitude) of the comparison rows of ``quantities``."""
     values = [r.deviation for r in rows if r.quantity in quantities and math.isfinite(r.ours)]
     return max(values, key=abs) if values else float("nan")
 
 
-def _rpm_range(study: PlatformStudy) -> str:
+def rpm_range(study: PlatformStudy) -> str:
+    """The study's spindle-speed range as text, ``"200–20000 rpm"``."""
     low, high, _ = study.settings.milling.rpm
     return f"{low:g}–{high:g} rpm"
 
@@ -47,22 +50,23 @@ def _mass_pairs(study: PlatformStudy) -> list[tuple[int, int]]:
     return pairs
 
 
-def _table3_text(study: PlatformStudy) -> str:
+def table3_text(study: PlatformStudy) -> str:
+    """The report paragraph comparing natural frequencies with the paper's Table 3."""
     rows = study.comparison_of(3)
-    lateral = _largest_deviation(rows, ("along x", "along y"))
-    vertical = _largest_deviation(rows, ("around z",))
-    torsion = _largest_deviation(rows, ("along z",))
-    tilt = _largest_deviation(rows, ("around x", "around y"))
+    lateral = largest_deviation(rows, ("along x", "along y"))
+    vertical = largest_deviation(rows, ("around z",))
+    torsion = largest_deviation(rows, ("along z",))
+    tilt = largest_deviation(rows, ("around x", "around y"))
     paper = {(r.case, r.quantity): r.paper for r in rows}
     pairs = _mass_pairs(study)
 
     def mass_ratio(quantity: str) -> str:
         keys = [((f"configuration {a}", quantity), (f"configuration {b}", quantity))
                 for a, b in pairs]
-        return _span([paper[a] / paper[b] for a, b in keys if a in paper and b in paper],
+        return span([paper[a] / paper[b] for a, b in keys if a in paper and b in paper],
                      ".2f")
 
-    tilt_split = _span([abs(paper[(c, "around y")] / paper[(c, "around x")] - 1) * 100
+    tilt_split = span([abs(paper[(c, "around y")] / paper[(c, "around x")] - 1) * 100
                         for c, q in paper if q == "around x"], ".1f")
     masses = sorted({c.mass for c in study.configurations}) or [float("nan")]
     return (
@@ -70,10 +74,10 @@ def _table3_text(study: PlatformStudy) -> str:
         "sorted list. The lateral (x, y) and vertical (z) modes do not depend on the platform "
         "inertia, which the paper does not give: they are the independent check of geometry, "
         f"pod table and model, and deviate from the paper's analytical row by at most "
-        f"{_pct(lateral)} (lateral) and {_pct(vertical)} (vertical). The torsion and tilt rows "
+        f"{pct(lateral)} (lateral) and {pct(vertical)} (vertical). The torsion and tilt rows "
         "depend on the inertia; the default inertia (docs/hexvib_inertia.md) was fitted to "
-        f"them with the paper's Table 1 pods, so their agreement ({_pct(torsion)} torsion, "
-        f"{_pct(tilt)} tilt) checks consistency — one inertia per mass explains all three "
+        f"them with the paper's Table 1 pods, so their agreement ({pct(torsion)} torsion, "
+        f"{pct(tilt)} tilt) checks consistency — one inertia per mass explains all three "
         "heights — not the inertia itself. The paper's x and y tilt rows differ from each "
         f"other by {tilt_split} %, more than a 3-fold symmetric platform allows.\n\n"
         "Cannot be reproduced as printed: the rows labelled \"along z\" and \"around z\" are "
@@ -85,7 +89,8 @@ def _table3_text(study: PlatformStudy) -> str:
         "they are compared that way here (docs/hexvib_table3.md).")
 
 
-def _table4_text(study: PlatformStudy) -> str:
+def table4_text(study: PlatformStudy) -> str:
+    """The report paragraph comparing the Section 4 response with the paper's Table 4."""
     assert study.harmonic is not None  # called only when the study has it
     harmonic = study.harmonic
     rows = {(r.quantity, r.statistic): r for r in study.comparison_of(4)}
@@ -106,20 +111,21 @@ def _table4_text(study: PlatformStudy) -> str:
         f"most, less than the static deflection under the same load ({static * PER_MICRO:.3g} µm "
         "along x), which any amplitude spectrum exceeds near 0 Hz.\n\n"
         f"Agrees: read in metres, our largest lateral amplitudes on the paper's "
-        f"{harmonic.case.f_step:g} Hz grid are {_span(lateral_grid)} m against the paper's "
-        f"{_span(lateral_paper)} m ({_pct(rows[('u_x', 'min')].deviation)} / "
-        f"{_pct(rows[('u_x', 'max')].deviation)}); vertical {_span(vertical_grid)} m against "
-        f"{_span([rows[('u_z', s)].paper for s in ('min', 'max')])} m.\n\n"
+        f"{harmonic.case.f_step:g} Hz grid are {span(lateral_grid)} m against the paper's "
+        f"{span(lateral_paper)} m ({pct(rows[('u_x', 'min')].deviation)} / "
+        f"{pct(rows[('u_x', 'max')].deviation)}); vertical {span(vertical_grid)} m against "
+        f"{span([rows[('u_z', s)].paper for s in ('min', 'max')])} m.\n\n"
         "Cannot be reproduced: (1) the paper's values are limited by its frequency grid. With "
         "the pods' light damping the half-power bandwidth of the lateral mode is a fraction "
         "of a Hz; resolving it (41 points across each mode) gives lateral peaks of "
-        f"{_span(list(resolved))} m, up to {amplification:.1f} times what a 1 Hz grid samples. "
+        f"{span(list(resolved))} m, up to {amplification:.1f} times what a 1 Hz grid samples. "
         f"(2) The rotation columns: {torsion_text}, while the paper reports one, so its load "
         "point (the r of eq. 9) is not the centre; our tilts come from the lateral modes' "
         "pendulum motion and are larger than the paper's.")
 
 
-def _table5_text(study: PlatformStudy) -> str:
+def table5_text(study: PlatformStudy) -> str:
+    """The report paragraph comparing resonance frequencies with the paper's Table 5."""
     assert study.milling is not None  # called only when the study has it
     rows = {(r.quantity, r.statistic): r for r in study.comparison_of(5)}
     lateral = [float(m.frequency_of("x")) for m in study.modes]
@@ -131,10 +137,10 @@ def _table5_text(study: PlatformStudy) -> str:
               "resonant tooth frequencies are half the mode frequencies." if even_only else "")
     return (
         "Ours: tooth-passing frequencies f with k f = f_r (k = 1, 2, ...) inside "
-        f"{_rpm_range(study)} whose modal peak in a DOF reaches "
+        f"{rpm_range(study)} whose modal peak in a DOF reaches "
         f"{study.milling.resonance_threshold * 100:g} % of that DOF's largest.\n\n"
         "Agrees: the x / y range is set by the lateral modes, "
-        f"{_span(lateral, '.1f')} Hz at k = 1 over the configurations (paper "
+        f"{span(lateral, '.1f')} Hz at k = 1 over the configurations (paper "
         f"{rows[('u_x', 'min')].paper:g}–{rows[('u_x', 'max')].paper:g} Hz); the lowest values "
         "come from the upmost, heaviest configuration and the highest from the bottommost, "
         "lightest; the ranges do not depend on the cut (force magnitude does not move "
@@ -149,7 +155,8 @@ def _table5_text(study: PlatformStudy) -> str:
         f"speeds), which the paper's ranges do not list.{parity}")
 
 
-def _table6_text(study: PlatformStudy) -> str:
+def table6_text(study: PlatformStudy) -> str:
+    """The report paragraph comparing vibration ranges with the paper's Table 6."""
     assert study.milling is not None  # called only when the study has it
     milling = study.milling
     ops = milling.operations
@@ -160,7 +167,7 @@ def _table6_text(study: PlatformStudy) -> str:
         finish = milling.conditions[ops.index("finishing-up")]
         ratio = ranges[ops.index("roughing-up")] / ranges[ops.index("finishing-up")]
         finite = ratio[np.isfinite(ratio)]
-        text.append(f"roughing / finishing = {_span(list(finite), '.4g')} in every DOF (the "
+        text.append(f"roughing / finishing = {span(list(finite), '.4g')} in every DOF (the "
                     f"chip-load ratio ({rough.axial_depth * PER_MM:g} × "
                     f"{rough.feed_per_tooth * PER_MM:g}) / ({finish.axial_depth * PER_MM:g} × "
                     f"{finish.feed_per_tooth * PER_MM:g}) = "
@@ -195,17 +202,18 @@ def _table6_text(study: PlatformStudy) -> str:
         "forces into tilts.")
 
 
-def _safe_text(study: PlatformStudy, safe_rows: Sequence[Mapping[str, Any]]) -> str:
+def safe_text(study: PlatformStudy, safe_rows: Sequence[Mapping[str, Any]]) -> str:
+    """The report paragraph on the safe-operation map (``safe_rows``: the safe_map rows)."""
     assert study.milling is not None  # called only when the study has it
     milling = study.milling
     limit = milling.safe_map.limit
     parts = []
-    distinct = [milling.operations[o] for o in _distinct_cuts(study)]
+    distinct = [milling.operations[o] for o in distinct_cuts(study)]
     for operation in distinct:
         rows = [r for r in safe_rows if r["operation"] == operation]
         share = [r["safe_fraction_forced"] for r in rows]
         above = [r["safe_above"] for r in rows if r["safe_above"] is not None]
-        parts.append(f"{operation}: {_span([s * 100 for s in share], '.0f')}"
+        parts.append(f"{operation}: {span([s * 100 for s in share], '.0f')}"
                      f" % of the speed range safe" + (
                          f", and every speed above {max(above):.0f} rpm in every configuration"
                          if len(above) == len(rows) else ""))
@@ -222,14 +230,15 @@ def _safe_text(study: PlatformStudy, safe_rows: Sequence[Mapping[str, Any]]) -> 
     if critical is not None:
         depths = sorted({c.axial_depth for c in milling.conditions})
         text += ("\n\nChatter (beyond the paper): the absolute stable depth at the tool point "
-                 f"is {_span(list(critical.ravel() * PER_MM), '.3g')} mm against cuts of "
+                 f"is {span(list(critical.ravel() * PER_MM), '.3g')} mm against cuts of "
                  f"{', '.join(f'{d * PER_MM:g}' for d in depths)} mm, so with the pods' damping "
                  "alone the table would let the cuts chatter except in the lobe pockets. This "
                  "reflects the pod table's damping, not a measured machine (rigid tool assumed).")
     return text
 
 
-def _settings_text(study: PlatformStudy) -> dict[str, str]:
+def settings_text(study: PlatformStudy) -> dict[str, str]:
+    """The study settings as short texts for the provenance block."""
     described = study.settings.describe()
     grid, case, cut = described["workspace"], described["harmonic"], described["milling"]
     configurations = "; ".join(f"{c['number']}: {c['label']} (Z {c['height_m'] * PER_MM:g} mm)"

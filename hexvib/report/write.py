@@ -12,29 +12,29 @@ import numpy as np
 
 from hexvib.report.figures import (
     FIGURE_DPI,
-    _distinct_cuts,
+    distinct_cuts,
     most_affected_configuration,
     platform_figures,
     sketched_configurations,
 )
 from hexvib.report.tables import (
-    _LABELS,
+    MODE_LABELS,
     TABLES,
     UFF_NAME,
     Table,
     platform_tables,
 )
 from hexvib.report.text import (
-    _largest_deviation,
-    _pct,
-    _rpm_range,
-    _safe_text,
-    _settings_text,
-    _span,
-    _table3_text,
-    _table4_text,
-    _table5_text,
-    _table6_text,
+    largest_deviation,
+    pct,
+    rpm_range,
+    safe_text,
+    settings_text,
+    span,
+    table3_text,
+    table4_text,
+    table5_text,
+    table6_text,
 )
 from hexvib.study import PlatformStudy
 from modalid.errors import OutputPathError
@@ -156,22 +156,22 @@ def _build(study: PlatformStudy, tables: Mapping[str, Table],
         flags.append(("ok" if abs(lateral / row.paper - 1) < 0.02 else "warning",
                       f"Section 4 case: lateral resonance at {lateral:.2f} Hz (paper Table 3 "
                       f"{row.paper:g} Hz analytical, {row.paper_fem:g} Hz FEM)."))
-    lateral_dev = _largest_deviation(study.comparison_of(3), ("along x", "along y"))
+    lateral_dev = largest_deviation(study.comparison_of(3), ("along x", "along y"))
     flags.append(("ok" if abs(lateral_dev) <= 0.02 else "warning",
-                  f"Paper Table 3, lateral modes: largest deviation {_pct(lateral_dev)} "
+                  f"Paper Table 3, lateral modes: largest deviation {pct(lateral_dev)} "
                   "(inertia-free check, 2 % expected with the paper's pods)."))
     safe_rows = tables["safe_map"].rows if milling is not None else ()
     if milling is not None and safe_rows:
         share = [r["safe_fraction_forced"] for r in safe_rows]
         flags.append(("info", f"Forced vibration within {milling.safe_map.limit * PER_MICRO:g} µm "
-                      f"over {_span([s * 100 for s in share], '.0f')} % of "
-                      f"{_rpm_range(study)}, depending on configuration and cut."))
+                      f"over {span([s * 100 for s in share], '.0f')} % of "
+                      f"{rpm_range(study)}, depending on configuration and cut."))
     critical = None if milling is None else milling.critical_depth
     if milling is not None and critical is not None:
         shallowest = min(c.axial_depth for c in milling.conditions)
         if float(critical.max()) < shallowest:
             flags.append(("warning", "Chatter: the absolute stable depth at the tool point "
-                          f"({_span(list(critical.ravel() * PER_MM), '.3g')} mm) is below every "
+                          f"({span(list(critical.ravel() * PER_MM), '.3g')} mm) is below every "
                           f"cut's depth (from {shallowest * PER_MM:g} mm): stable only in the "
                           "lobe pockets."))
     report.flags(flags, caption="Key results")
@@ -191,12 +191,12 @@ def _build(study: PlatformStudy, tables: Mapping[str, Table],
                      "configurations, labelled by the DOF holding most of the mode's kinetic "
                      "energy (x, y, z translation; tilt about x, y; torsion about z), with the "
                      "modal damping ratio from the pods' C_T.")
-    labels = [f"f_{label}" for label in _LABELS]
+    labels = [f"f_{label}" for label in MODE_LABELS]
     _show(report, natural, ["configuration", "description", *labels, "zeta_x", "zeta_z"],
           caption="Natural frequencies by mode")
     report.section("Comparison with paper Table 3", id="table3", level=3)
     _data(report, written, "comparison")
-    report.paragraph(_table3_text(study))
+    report.paragraph(table3_text(study))
     _comparison_section(report, comparison, 3, unit="Hz", percent=True,
                         caption="Paper Table 3 (natural frequencies) against ours")
     report.section("All modes", id="all-modes", level=3)
@@ -257,7 +257,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, Table],
               caption="Largest amplitude under the Section 4 load at every configuration")
         report.section("Comparison with paper Table 4", id="table4", level=3)
         _data(report, written, "comparison")
-        report.paragraph(_table4_text(study))
+        report.paragraph(table4_text(study))
         _comparison_section(report, comparison, 4, unit=None, percent=False,
                             caption="Paper Table 4 (read in m and rad) against ours, 1 Hz grid")
 
@@ -271,7 +271,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, Table],
             "f_z = 0.15 mm; finishing a = 1 mm, f_z = 0.10 mm; a_e = 20 mm), summed over the "
             "harmonics of the "
             f"tooth-passing frequency, over {milling.sweep.spindle_speed_rpm.size} spindle speeds "
-            f"in {_rpm_range(study)} including every resonance speed. Amplitude is half the "
+            f"in {rpm_range(study)} including every resonance speed. Amplitude is half the "
             "peak-to-peak range over a tooth period.")
         report.figure(figures["ranges"], "Translation amplitude against spindle speed: band "
                       "from the least to the most affected configuration, with the amplitude "
@@ -282,22 +282,22 @@ def _build(study: PlatformStudy, tables: Mapping[str, Table],
                       dpi=_DPI)
         report.section("Comparison with paper Table 5", id="table5", level=3)
         _data(report, written, "resonance_ranges", "comparison")
-        report.paragraph(_table5_text(study))
+        report.paragraph(table5_text(study))
         _comparison_section(report, comparison, 5, unit="Hz", percent=False,
                             caption="Paper Table 5 (resonance frequencies) against ours")
         report.section("Comparison with paper Table 6", id="table6", level=3)
         _data(report, written, "vibration_ranges", "comparison")
-        report.paragraph(_table6_text(study))
+        report.paragraph(table6_text(study))
         _comparison_section(report, comparison, 6, unit=None, percent=False,
                             caption="Paper Table 6 (vibration ranges, m and rad) against ours")
 
         report.section("Safe-operation map", id="safe-map")
         _data(report, written, "safe_map", "safe_bands")
-        report.paragraph(_safe_text(study, safe_rows))
+        report.paragraph(safe_text(study, safe_rows))
         report.figure(figures["safe"], "Spindle speeds at which every translation amplitude "
                       "stays within the limit (forced vibration), per configuration", dpi=_DPI)
         safe_table = tables["safe_map"]
-        distinct = {milling.operations[o] for o in _distinct_cuts(study)}
+        distinct = {milling.operations[o] for o in distinct_cuts(study)}
         shown_rows = [r for r in safe_table.rows if r["operation"] in distinct]
         _show(report, safe_table, ["configuration", "operation", "safe_fraction_forced",
                                    "safe_fraction", "n_bands_forced", "safe_above"],
@@ -333,7 +333,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, Table],
                  headers={"sha256": "SHA-256 (first 16 digits)"},
                  kinds={"file": "link", "sha256": "digest"},
                  caption="Data files", id="output-files")
-    extra: dict[str, Any] = {"study settings": _settings_text(study)}
+    extra: dict[str, Any] = {"study settings": settings_text(study)}
     if study.pods.provenance:
         extra["pod table origin"] = dict(study.pods.provenance)
     report.provenance({**provenance, **extra})

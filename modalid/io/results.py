@@ -13,15 +13,17 @@ from collections.abc import Mapping
 from dataclasses import replace
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from modalid.campaign import CampaignResult, TestResult
 from modalid.identify import ModalFit, ModeEstimate
 from modalid.io.atomic import atomic_write_text
 from modalid.io.podtable import write_podtable_csv
 from modalid.io.uff import write_uff_frf
 from modalid.podtable import PodTable
 from modalid.stiffness import PodStiffness
+
+if TYPE_CHECKING:  # annotations only: campaign (above io) reads records through modalid.io
+    from modalid.campaign import CampaignResult, TestResult
 
 __all__ = [
     "MODE_UNITS",

@@ -11,6 +11,7 @@ import subprocess
 import sys
 
 import pytest
+from modalid_datasets import dataset_path
 
 from hexvib import __version__, cli
 from modalid import _cliargs
@@ -194,7 +195,7 @@ def test_sweep_csv_names_the_pod_table_column(tmp_path, capsys):
     pods.write_text("pod_length [m],k_t [N/mm],c_t [N s/m]\n0.7,4e5,800\n1.0,4e5,800\n")
     target = tmp_path / "s.csv"
     code, _, err = _run(capsys, ["sweep", "--z", "820", "820", "1", "--mass", "40.6",
-                                 "--pods", str(cli.dataset_path("paper_table1.csv")),
+                                 "--pods", str(dataset_path("paper_table1.csv")),
                                  str(pods), "--output", str(target)])
     assert code == 0, err
     text = target.read_text()
