@@ -256,8 +256,15 @@ class PodTable:
 
         Examples
         --------
-        >>> PodTable.paper_table1().k_t_at(0.7602)
-        250000000.0
+        K_T is interpolated in compliance ``1 / K_T`` (the default), so at a tested length it
+        is the row's value to rounding, ``1 / (1 / K_T)``, and half-way between the closed
+        and semi-open rows it is the harmonic mean of 250 and 146 MN/m:
+
+        >>> table = PodTable.paper_table1()
+        >>> round(table.k_t_at(0.7602) / 1e6, 9)  # MN/m
+        250.0
+        >>> round(table.k_t_at((0.7602 + 0.86455) / 2) / 1e6, 6)
+        184.343434
         """
         return cls(
             **{key: np.array(value) for key, value in PAPER_TABLE1.items()},

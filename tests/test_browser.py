@@ -8,12 +8,12 @@ known; a negative control page proves the load check reports fetched and broken 
 import dataclasses
 import html
 
+import headless_browser as browser
 import numpy as np
 import pytest
 
 from modalid import plot
 from modalid.podtable import PodTable
-from modalid.report import browser
 from modalid.report.html import HtmlReport
 from modalid.synth import ModalModel
 

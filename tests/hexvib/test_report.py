@@ -12,6 +12,7 @@ import html
 import json
 import re
 
+import headless_browser as browser
 import numpy as np
 import pytest
 
@@ -26,7 +27,6 @@ from hexvib.study import StudySettings, run_platform_study
 from modalid.errors import OutputPathError
 from modalid.io.uff import read_uff_frf
 from modalid.podtable import PodTable
-from modalid.report import browser
 from modalid.report.render import FigureRenderer
 
 DATE = "2031-07-04T09:30:00"

@@ -1,9 +1,10 @@
 """Render an HTML report in a headless Chromium: screenshot, DOM dump and a load check.
 
-Used by the tests (and available to the lead's tooling) to prove that a report opens from
-disk in a real browser, loads nothing from anywhere, and draws something. Needs a Chromium or
-Chrome executable (Debian: ``apt-get install chromium``); :func:`find_browser` returns None
-where there is none, so callers can skip.
+Test tooling (not shipped in the wheel): proves that a report opens from disk in a real
+browser, loads nothing from anywhere, and draws something. pytest's ``pythonpath`` setting
+(pyproject.toml) puts ``tests/`` on the path, so every test imports it as
+``headless_browser``. Needs a Chromium or Chrome executable (Debian: ``apt-get install
+chromium``); :func:`find_browser` returns None where there is none, so callers can skip.
 
 Every browser run gets a fresh temporary profile (``--user-data-dir``), no network features
 (``--disable-background-networking`` and friends, host names resolved to nothing), and a
