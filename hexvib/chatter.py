@@ -26,10 +26,16 @@ part) the force on the workpiece is ``-F`` and the relative displacement tool-mi
 ``G_w F``: the same equations hold with ``G`` the workpiece (tool-point) receptance.
 
 For a single mode in x only (``G_yy = G_xy = G_yx = 0``), ``mu = alpha_xx G`` and
-``a_lim = 2 pi / (Z K_t alpha_xx Re G)``; with ``min Re G = -1 / (4 k zeta (1 + zeta))`` the
-absolute stable depth is ``a_crit = 8 pi k zeta (1 + zeta) / (Z K_t |alpha_xx|)`` — Tlusty's
+``a_lim = 2 pi / (Z K_t alpha_xx Re G)``, positive only where ``alpha_xx Re G > 0``. With
+``alpha_xx < 0`` (a full slot: ``alpha_xx = -pi K_r / 2``) chatter is above the natural
+frequency, where ``Re G < 0``; ``min Re G = -1 / (4 k zeta (1 + zeta))`` at
+``omega_n sqrt(1 + 2 zeta)`` gives the absolute stable depth
+``a_crit = 8 pi k zeta (1 + zeta) / (Z K_t |alpha_xx|)`` — Tlusty's
 ``b_lim,crit = 2 k zeta (1 + zeta) / (K_s mu)`` with ``K_s mu = Z K_t |alpha_xx| / (4 pi)``
-(Schmitz & Smith, *Machining Dynamics*, 2009, ch. 4).
+(Schmitz & Smith, *Machining Dynamics*, 2009, ch. 4). With ``alpha_xx > 0`` chatter is below
+it, where ``Re G > 0``; ``max Re G = 1 / (4 k zeta (1 - zeta))`` at ``omega_n sqrt(1 - 2 zeta)``
+gives ``a_crit = 8 pi k zeta (1 - zeta) / (Z K_t alpha_xx)``. The general formulas above cover
+both signs.
 """
 
 from __future__ import annotations

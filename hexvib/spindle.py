@@ -26,11 +26,10 @@ grid plus, for every mode ``r`` and harmonic ``k``, the resonance speed ``n = 60
 (``f_r`` the damped frequency ``Im lambda_r / 2 pi``) and its half-power neighbours
 ``n (1 +/- zeta_r)``, so no peak is missed whatever the step.
 
-Speed. The receptance is never formed as a (6, 6, n_freq) array: per configuration, the
+Evaluation. The receptance is never formed as a (6, 6, n_freq) array: per configuration, the
 modal load projections ``R_r B W_k`` are computed once for all operations, and the
 response at every (speed, harmonic) pair is one small matrix product per harmonic, chunked
-in memory. A full map (6 configurations x 2 payloads x 4 operations x 20,000 speeds) takes a
-few seconds (bench/bench_milling.py).
+in memory (timings: bench/README_milling.md).
 
 Frames: DOFs as :data:`hexvib.model.DOFS` (``{W}`` axes); loads in ``{P}`` at the tool point.
 """

@@ -32,6 +32,7 @@ def test_directional_factors_of_slotting_closed_form():
 
 
 def test_single_mode_minimum_depth_matches_tlusty_closed_form():
+    # full slot: alpha_xx = -0.3 pi < 0, so chatter is where Re G < 0 (above resonance);
     # Re G min = -1 / (4 k zeta (1 + zeta)) at omega = omega_n sqrt(1 + 2 zeta), so
     # a_crit = 8 pi k zeta (1 + zeta) / (Z K_t |alpha_xx|) = 2 k zeta (1 + zeta) / (K_s mu)
     # with K_s mu = Z K_t |alpha_xx| / (4 pi) (Tlusty; Schmitz & Smith 2009, ch. 4).

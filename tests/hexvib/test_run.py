@@ -173,6 +173,7 @@ def test_full_main_job_from_the_command_line(tmp_path, capsys):
                       .read_text())["rows"]
     lateral = [r for r in rows if r["table"] == 3 and r["quantity"] in ("along x", "along y")]
     assert len(lateral) == 12
-    # issue 4: the lateral modes do not depend on the unknown inertia and agree within 2 %,
-    # here from the pod table identified from the bundled campaign (K_T within 0.2 % of Table 1)
+    # the lateral modes depend on the mass and the pods only, not on the unknown inertia, so
+    # they agree with Table 3 within 2 % (the paper's own rounding of K_T and m), here from the
+    # pod table identified from the bundled campaign (K_T within 0.2 % of Table 1)
     assert max(abs(r["deviation"]) for r in lateral) < 0.02

@@ -50,7 +50,10 @@ def with_noise(frf: FRF, seed: int, snr_db: float = 40.0) -> FRF:
     return replace(frf, values=frf.values + noise)
 
 
-# -- issue 3 accuracy (b) -------------------------------------------------------------------------
+# -- accuracy on six separated noisy modes --------------------------------------------------------
+# A band fit stands in for the one-mode fits, so it must meet their budget (f_n 0.1 %, zeta 3 %,
+# set by K_St = K_dyn / (2 zeta), test_sdof.py); the bounds here, 0.02 % and 1 %, are about ten
+# times the errors observed on these six separated modes, so a regression shows well inside it.
 
 
 @pytest.mark.parametrize("method", ["plscf", "lscf"])
@@ -59,7 +62,7 @@ def test_finds_every_mode_with_no_frequencies_given(exact: FRF, method: str) -> 
     for seed in range(3):
         fit = fit_mdof(with_noise(exact, seed), BAND, method=method)
         assert fit.n_modes == 6
-        # issue 3: within 0.02 % in f_n and 1 % in zeta (observed: 0.002 % and 0.09 %)
+        # within 0.02 % in f_n and 1 % in zeta (see above; observed: 0.002 % and 0.09 %)
         assert np.all(np.abs(fit.f_n / F_N - 1) < 2e-4)
         assert np.all(np.abs(fit.zeta / ZETA - 1) < 0.01)
         z_scores.append((fit.f_n - F_N) / fit.f_n_std)

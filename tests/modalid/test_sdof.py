@@ -81,7 +81,10 @@ def test_sdof_exact_with_second_mode_needs_complex_residuals() -> None:
     assert abs(without.zeta / zeta - 1) > abs(mode.zeta / zeta - 1)
 
 
-# -- issue 3 accuracy (a): pod-like modes of Table 1 with noise ------------------------------
+# -- accuracy on pod-like modes of Table 1 with noise --------------------------------------
+# K_St = K_dyn / (2 zeta) inherits the zeta error 1:1 and C_T = 2 zeta K_T / omega_n the f_n
+# error 1:1: zeta within 3 % keeps K_T within the 3 % the pod table needs, f_n within 0.1 %
+# leaves C_T's 5 % budget to zeta and K_T.
 
 
 @pytest.mark.parametrize(("f_n", "zeta", "k"), TABLE1)
@@ -91,7 +94,7 @@ def test_pod_mode_accuracy_and_coverage(f_n: float, zeta: float, k: float) -> No
     for seed in range(6):
         frf = add_noise(model.frf(FREQ, quantity="accelerance"), np.random.default_rng(seed))
         mode = fit_sdof(frf, (0.9 * f_n, 1.1 * f_n))
-        # issue 3: f_n within 0.1 %, zeta within 3 % (observed: 0.03 % and 0.5 % at most)
+        # f_n within 0.1 %, zeta within 3 % (see above; observed: 0.03 % and 0.5 % at most)
         assert abs(mode.f_n / f_n - 1) < 1e-3
         assert abs(mode.zeta / zeta - 1) < 0.03
         z_scores.append([(mode.f_n - f_n) / mode.f_n_std, (mode.zeta - zeta) / mode.zeta_std])

@@ -111,7 +111,8 @@ def add_noise(frf: FRF, seed: int) -> FRF:
 @pytest.mark.parametrize("source", ["model", "measured"])
 def test_pod_table1_rows_from_noisy_accelerance(f_n: float, zeta: float, k: float,
                                                 source: str) -> None:
-    """Issue 3 accuracy (a): K_T within 3 %, C_T within 5 %, standard deviations cover."""
+    """K_T within 3 % (the zeta error of the fit enters K_St = K_dyn / (2 zeta) 1:1), C_T within
+    5 % (C_T = 2 zeta K_T / omega_n carries the zeta and K_T errors), standard deviations cover."""
     model = ModalModel.from_stiffness([f_n, 4900.0], [zeta, 0.025], [k, 4 * k])
     c_t = 2 * zeta * k / (2 * np.pi * f_n)
     z_scores = []
