@@ -2,8 +2,17 @@
 
 A harmonic ``k`` of the tooth-passing frequency ``f = n Z / 60`` meets mode ``r`` at the
 spindle speed ``n = 60 f_r / (k Z)`` (``f_r`` the damped frequency ``Im lambda_r / 2 pi``). The
-resonant amplitude of the mode alone there is ``2 |R_r B W_k| / |Re lambda_r|``
+resonant amplitude of the mode there is ``2 |R_r B W_k| / |Re lambda_r|``
 (:mod:`hexvib.spindle` for ``R_r``, ``B``, ``W_k``).
+
+Degenerate modes. A symmetric pose has pairs of modes with one frequency (u_x / u_y); any
+basis of their eigenspace is as valid as another, and the eigensolver's choice turns with the
+last bits of the matrices, so the residue of one mode of such a pair is not defined, only their
+sum. The peak of a mode is therefore taken on its whole eigenspace: the residues of every mode
+whose damped frequency agrees with its own within :data:`DEGENERATE_RTOL` are summed,
+``2 |sum_s R_s B W_k| / |Re lambda_r|``. At a degenerate frequency the modes respond together
+(their poles coincide), so this is the resonant amplitude there, and it does not depend on the
+basis.
 """
 
 from __future__ import annotations
@@ -21,7 +30,16 @@ from hexvib.dynamics import PlatformDynamics
 from hexvib.errors import MillingInputError
 from hexvib.milling import MillingCondition, force_harmonics
 
-__all__ = ["ResonanceTable", "resonance_table"]
+__all__ = ["DEGENERATE_RTOL", "ResonanceTable", "resonance_table"]
+
+DEGENERATE_RTOL = 1e-6
+"""Relative frequency difference below which two modes share one eigenspace [1].
+
+Round-off splits a pair that is degenerate by symmetry by ~1e-13 relative; the narrowest
+half-power band of a platform mode, ``2 zeta f`` with the pods' ``zeta ~ 1e-3``, is ~2e-3
+relative. 1e-6 lies far from both: it merges the symmetric pairs and never two modes that a
+harmonic excites apart (a split of 1e-6 is 1/2000 of the band, where the two respond as one).
+"""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -51,7 +69,8 @@ class ResonanceTable:
     spindle_speed_rpm : ndarray, shape (n_rows,)
         ``n = 60 f_r / (k Z)`` [rpm].
     peak : ndarray, shape (n_rows, n_op, 6)
-        Resonant amplitude of the mode alone in each DOF, ``2 |R_r B W_k| / |Re lambda_r|``
+        Resonant amplitude of the mode in each DOF, ``2 |sum_s R_s B W_k| / |Re lambda_r|``
+        over the modes ``s`` of its eigenspace (itself unless degenerate, module notes)
         [m, rad] (the pole pair's peak), per cut.
     """
 
@@ -160,12 +179,14 @@ def resonance_table(
         upper = upper[np.argsort(dyn.modes.poles.imag[upper])]
         for mode, pole_index in enumerate(upper):
             pole = dyn.modes.poles[pole_index]
+            space = upper[np.abs(f_r - f_r[mode]) <= DEGENERATE_RTOL * f_r[mode]]
+            projection = projections[space].sum(axis=0)  # its eigenspace (module notes)
             k = np.arange(1, k_top + 1)
             speed = 60.0 * f_r[mode] / (k * z)
             inside = (speed >= low) & (speed <= high)
             if not np.any(inside):
                 continue
-            peak = 2.0 * np.abs(projections[pole_index][..., k[inside]]) / abs(pole.real)
+            peak = 2.0 * np.abs(projection[..., k[inside]]) / abs(pole.real)
             columns["configuration"].append(np.full(inside.sum(), index))
             columns["mode"].append(np.full(inside.sum(), mode))
             columns["f_d"].append(np.full(inside.sum(), f_r[mode]))

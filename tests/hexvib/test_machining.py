@@ -11,6 +11,7 @@ from hexvib.milling import force_harmonics, paper_condition
 from hexvib.model import PlatformModel
 from hexvib.pose import Pose
 from hexvib.resonances import ResonanceTable, resonance_table
+from hexvib.response import ComplexModes
 from hexvib.safemap import (
     SafeOperationMap,
     chatter_limits,
@@ -365,3 +366,61 @@ def test_figures_are_pyplot_free(decoupled):
     sweep2 = sweep_spindle_speed([decoupled, other], cut, (500.0, 3000.0, 100.0))
     safe = safe_operation_map(sweep2, limit=1e-5)
     assert isinstance(plot_machining_map(safe, 0, 50.0), Figure)
+
+
+def _modes_in_basis(model, angle):
+    """Complex modes of ``model`` with the basis of its degenerate pair turned by ``angle``.
+
+    Returns the modes and the (upper) pole indices of the pair.
+    """
+    m_inv = np.linalg.inv(model.mass)
+    state = np.block([[np.zeros((6, 6)), np.eye(6)],
+                      [-m_inv @ model.stiffness, -m_inv @ model.damping]])
+    poles, right = np.linalg.eig(state)
+    left = np.linalg.inv(right)
+    upper = np.nonzero(poles.imag > 0)[0]
+    upper = upper[np.argsort(poles.imag[upper])]
+    gaps = np.diff(poles.imag[upper]) / poles.imag[upper][1:]
+    first = int(np.argmin(gaps))
+    assert gaps[first] < 1e-9  # a pair degenerate by symmetry (u_x / u_y), split by round-off
+    pair = upper[[first, first + 1]]
+    rotation = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    for indices in (pair, [int(np.argmin(np.abs(poles - np.conj(poles[p])))) for p in pair]):
+        right[:, indices] = right[:, indices] @ rotation
+        left[indices, :] = rotation.T @ left[indices, :]
+    residues = right[:6, :, None].transpose(1, 0, 2) * (left[:, 6:] @ m_inv)[:, None, :]
+    return ComplexModes(poles, residues), pair
+
+
+def test_resonance_table_does_not_depend_on_the_basis_of_a_degenerate_pair():
+    """A centred pose has u_x / u_y at one frequency: any basis of the pair gives one table."""
+    configuration = PAPER_CONFIGURATIONS[0]
+    reference = PlatformDynamics.from_configuration(configuration)
+    cuts = paper_operations()
+    tables = []
+    modes = []
+    for angle in (0.0, 0.7, 2.1):
+        turned, pair = _modes_in_basis(reference.model, angle)
+        modes.append(turned)
+        dyn = PlatformDynamics(model=reference.model, modes=turned,
+                               tool_point=reference.tool_point, label=reference.label,
+                               height=reference.height, mass=reference.mass)
+        tables.append(resonance_table(dyn, cuts))
+    # the turned bases are bases of the same system: equal receptance (round-off) ...
+    freq = np.linspace(50.0, 400.0, 71)
+    np.testing.assert_allclose(modes[1].receptance(freq), modes[0].receptance(freq),
+                               rtol=1e-9, atol=1e-9 * np.abs(modes[0].receptance(freq)).max())
+    # ... with other residues for each mode of the pair, so a per-mode criterion would differ
+    one = modes[0].residues[pair[0]]
+    assert np.abs(modes[1].residues[pair[0]] - one).max() > 0.1 * np.abs(one).max()
+    for table in tables[1:]:
+        np.testing.assert_array_equal(table.mode, tables[0].mode)
+        # eigenspace sums of the same residues: equal to round-off
+        np.testing.assert_allclose(table.peak, tables[0].peak, rtol=1e-9,
+                                   atol=1e-9 * tables[0].peak.max())
+        np.testing.assert_array_equal(table.excited(), tables[0].excited())
+        np.testing.assert_array_equal(table.frequency_ranges(), tables[0].frequency_ranges())
+    # the pair's two rows carry one eigenspace peak: u_x and u_y alike
+    rows = np.nonzero(np.isin(tables[0].mode, [0, 1]) & (tables[0].harmonic == 1))[0]
+    assert rows.size == 2
+    np.testing.assert_allclose(tables[0].peak[rows[0]], tables[0].peak[rows[1]], rtol=1e-6)
