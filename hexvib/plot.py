@@ -556,41 +556,30 @@ def plot_harmonic_response(
 
 # -- milling -----------------------------------------------------------------------------------
 def plot_safe_operation_map(
-    x: ArrayLike,
-    y: ArrayLike,
+    spindle_speed_rpm: ArrayLike,
+    height: ArrayLike,
     amplitude: ArrayLike,
     limit: float,
     *,
-    x_label: str = "spindle speed",
-    x_unit: str = "rpm",
-    x_scale: float = 1.0,
-    y_label: str = "platform height Z",
-    y_unit: str = "mm",
-    y_scale: float = PER_MM,
-    amplitude_label: str = "vibration amplitude",
-    amplitude_unit: str = "µm",
-    amplitude_scale: float = PER_MICRO,
     log: bool = False,
     ax: Axes | None = None,
     title: str | None = None,
 ) -> Figure:
-    """Vibration amplitude over two operating parameters, with the safe region marked.
+    """Vibration amplitude over spindle speed and platform height, with the safe region marked.
+
+    Shown in rpm, mm and µm.
 
     Parameters
     ----------
-    x : array_like, shape (nx,)
-        Horizontal parameter (for example spindle speed [rpm]), scaled by ``x_scale``.
-    y : array_like, shape (ny,)
-        Vertical parameter in SI (for example platform height [m]), scaled by ``y_scale``.
+    spindle_speed_rpm : array_like, shape (nx,)
+        Spindle speeds [rpm].
+    height : array_like, shape (ny,)
+        Platform heights Z [m].
     amplitude : array_like, shape (ny, nx)
-        Vibration amplitude in SI [m] (NaN where not computed).
+        Vibration amplitude [m] (NaN where not computed).
     limit : float
-        Largest acceptable amplitude, same unit as ``amplitude`` [m]; points above it are
-        hatched as unsafe and the limit is drawn as a bold contour.
-    x_label, x_unit, y_label, y_unit, amplitude_label, amplitude_unit : str
-        Axis names and display units.
-    x_scale, y_scale, amplitude_scale : float
-        Display factors.
+        Largest acceptable amplitude [m]; points above it are hatched as unsafe and the limit
+        is drawn as a bold contour.
     log : bool
         Logarithmic colour scale (for amplitudes spanning decades).
     ax : Axes, optional
@@ -605,12 +594,12 @@ def plot_safe_operation_map(
     from matplotlib.colors import LogNorm
     from matplotlib.patches import Patch
 
-    xs = np.asarray(x, dtype=float) * x_scale
-    ys = np.asarray(y, dtype=float) * y_scale
+    xs = np.asarray(spindle_speed_rpm, dtype=float)
+    ys = np.asarray(height, dtype=float) * PER_MM
     values = np.asarray(amplitude, dtype=float)
     if values.shape != (ys.size, xs.size):
         raise ValueError(f"amplitude has shape {values.shape}, expected ({ys.size}, {xs.size})")
-    shown = np.ma.masked_invalid(values * amplitude_scale)
+    shown = np.ma.masked_invalid(values * PER_MICRO)
     if ax is None:
         fig = _new_figure((8.0, 5.0))
         ax = fig.add_subplot()
@@ -621,7 +610,7 @@ def plot_safe_operation_map(
     norm = LogNorm(positive.min(), positive.max()) if use_log else None
     mesh = ax.pcolormesh(xs, ys, shown, shading="nearest", cmap="magma_r", norm=norm)
     colorbar = fig.colorbar(mesh, ax=ax)
-    colorbar.set_label(f"{amplitude_label} [{amplitude_unit}]")
+    colorbar.set_label("vibration amplitude [µm]")
     unsafe = np.where(np.isfinite(values), (values > limit).astype(float), np.nan)
     handles = []
     if min(values.shape) > 1 and np.nanmax(unsafe) > 0:
@@ -630,9 +619,9 @@ def plot_safe_operation_map(
             ax.contour(xs, ys, np.ma.masked_invalid(values), levels=[limit], colors="tab:blue",
                        linewidths=2.0)
         handles.append(Patch(facecolor="none", hatch="////", edgecolor="k",
-                             label=f"unsafe: > {limit * amplitude_scale:.3g} {amplitude_unit}"))
-    ax.set_xlabel(f"{x_label} [{x_unit}]")
-    ax.set_ylabel(f"{y_label} [{y_unit}]")
+                             label=f"unsafe: > {limit * PER_MICRO:.3g} µm"))
+    ax.set_xlabel("spindle speed [rpm]")
+    ax.set_ylabel("platform height Z [mm]")
     if handles:
         ax.legend(handles=handles, fontsize="small", loc="upper right")
     if title:
@@ -641,38 +630,28 @@ def plot_safe_operation_map(
 
 
 def plot_vibration_ranges(
-    x: ArrayLike,
+    spindle_speed_rpm: ArrayLike,
     low: ArrayLike,
     high: ArrayLike,
     *,
     names: ArrayLike | None = None,
     limit: float | None = None,
-    x_label: str = "spindle speed",
-    x_unit: str = "rpm",
-    x_scale: float = 1.0,
-    amplitude_label: str = "vibration amplitude",
-    amplitude_unit: str = "µm",
-    amplitude_scale: float = PER_MICRO,
     log: bool = False,
     ax: Axes | None = None,
     title: str | None = None,
 ) -> Figure:
-    """Ranges (lowest to highest over the workspace, say) of vibration amplitudes.
+    """Ranges (lowest to highest over the workspace, say) of vibration amplitudes, in µm.
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        Operating parameter, for example spindle speed [rpm] (scaled by ``x_scale``).
+    spindle_speed_rpm : array_like, shape (n,)
+        Spindle speeds [rpm].
     low, high : array_like, shape (n_series, n) or (n,)
-        Lower and upper ends of each series' range, SI [m] (scaled by ``amplitude_scale``).
+        Lower and upper ends of each series' range [m].
     names : array_like of str, shape (n_series,), optional
         Legend text per series (for example ``"u_x"``).
     limit : float, optional
         Largest acceptable amplitude [m], drawn as a horizontal line.
-    x_label, x_unit, amplitude_label, amplitude_unit : str
-        Axis names and display units.
-    x_scale, amplitude_scale : float
-        Display factors.
     log : bool
         Logarithmic amplitude axis.
     ax : Axes, optional
@@ -685,9 +664,9 @@ def plot_vibration_ranges(
     matplotlib.figure.Figure
         One shaded band per series between its ends, the ends drawn as lines.
     """
-    xs = np.asarray(x, dtype=float).ravel() * x_scale
-    lows = np.atleast_2d(np.asarray(low, dtype=float)) * amplitude_scale
-    highs = np.atleast_2d(np.asarray(high, dtype=float)) * amplitude_scale
+    xs = np.asarray(spindle_speed_rpm, dtype=float).ravel()
+    lows = np.atleast_2d(np.asarray(low, dtype=float)) * PER_MICRO
+    highs = np.atleast_2d(np.asarray(high, dtype=float)) * PER_MICRO
     if lows.shape != highs.shape or lows.shape[1] != xs.size:
         raise ValueError(f"low {lows.shape} and high {highs.shape} must both be "
                          f"(n_series, {xs.size})")
@@ -704,12 +683,12 @@ def plot_vibration_ranges(
         ax.plot(xs, lo, lw=0.8, ls=_STYLES[k % len(_STYLES)], color=line.get_color())
         ax.fill_between(xs, lo, hi, color=line.get_color(), alpha=0.18, lw=0)
     if limit is not None:
-        ax.axhline(limit * amplitude_scale, color="tab:red", lw=1.5, ls="-.",
-                   label=f"limit {limit * amplitude_scale:.3g} {amplitude_unit}")
+        ax.axhline(limit * PER_MICRO, color="tab:red", lw=1.5, ls="-.",
+                   label=f"limit {limit * PER_MICRO:.3g} µm")
     if log:
         ax.set_yscale("log")
-    ax.set_xlabel(f"{x_label} [{x_unit}]")
-    ax.set_ylabel(f"{amplitude_label} [{amplitude_unit}]")
+    ax.set_xlabel("spindle speed [rpm]")
+    ax.set_ylabel("vibration amplitude [µm]")
     ax.grid(True, alpha=0.35)
     ax.legend(fontsize="small", loc="best")
     if title:
