@@ -113,27 +113,15 @@ def _comparison_section(report: HtmlReport, table: Table, number: int, *, unit: 
           id=f"table{number}-comparison")
 
 
-def _build(study: PlatformStudy, tables: Mapping[str, Table],
-           files: Sequence[tuple[str, str, str]], provenance: Mapping[str, Any],
-           figures: Mapping[str, RenderedFigure], nav: Sequence[tuple[str, str]] = ()
-           ) -> HtmlReport:
+def _summary_section(report: HtmlReport, study: PlatformStudy,
+                     tables: Mapping[str, Table]) -> None:
+    """The summary: what the report holds and its key results."""
     milling = study.milling
-    natural = tables["natural_frequencies"]
-    comparison = tables["comparison"]
     harmonic = study.harmonic
     t3 = {(r.case, r.quantity): r for r in study.comparison_of(3)}
     section4 = None if harmonic is None else next(
         (c for c in study.configurations if np.allclose(c.pose.position, harmonic.case.position)
          and np.isclose(c.mass, harmonic.case.mass)), None)
-
-    report = HtmlReport("Hexapod table: platform vibration report",
-                        subtitle=f"{len(study.configurations)} configurations, "
-                        f"{0 if milling is None else len(milling.operations)} cuts, pod table "
-                        "with "
-                        f"{study.pods.n_rows} tested lengths "
-                        f"({study.pods.pod_length.min() * PER_MM:.1f}–"
-                        f"{study.pods.pod_length.max() * PER_MM:.1f} mm)", nav=nav)
-    written = [name for name, _, _ in files]
     report.section("Summary", id="summary")
     report.paragraph(
         "The moving platform is a rigid body on six pods, each a spring-damper with K_T(L) and "
@@ -176,6 +164,13 @@ def _build(study: PlatformStudy, tables: Mapping[str, Table],
                           "lobe pockets."))
     report.flags(flags, caption="Key results")
 
+
+def _modes_sections(report: HtmlReport, study: PlatformStudy, tables: Mapping[str, Table],
+                    written: Sequence[str],
+                    figures: Mapping[str, RenderedFigure]) -> None:
+    """Pod table, natural frequencies, Table 3, frequency maps and mode shapes."""
+    natural = tables["natural_frequencies"]
+    comparison = tables["comparison"]
     report.section("Pod table", id="pods")
     _data(report, written, "pods")
     report.paragraph("Equivalent pod stiffness K_T and damping C_T at the tested pod lengths; "
@@ -236,91 +231,128 @@ def _build(study: PlatformStudy, tables: Mapping[str, Table],
                           f"{study.configurations[index].number} "
                           f"({study.configurations[index].label})", dpi=_DPI)
 
-    if harmonic is not None:
-        lateral = harmonic.resonance_of("u_x")
-        case = harmonic.case
-        report.section("Harmonic response (paper Section 4)", id="harmonic")
-        _data(report, written, "harmonic_peaks", "harmonic_response", UFF_NAME)
-        report.paragraph(
-            f"F = {list(case.force)} N and M = {list(case.moment)} N m at the {{P}} origin, pose "
-            f"Z = {case.position[2] * PER_MM:g} mm, {case.mass:g} kg, "
-            f"{case.f_min:g}–{case.f_max:g} Hz on a {case.f_step:g} Hz grid plus "
-            f"{case.resonance_points} points across every mode's half-power band. The lateral "
-            f"resonance is at {lateral:.2f} Hz. The FRFs "
-            f"(6 DOFs × 6 load components) are in {UFF_NAME} (UFF 58).")
-        report.figure(figures["harmonic"], "Amplitude of the platform DOFs, Section 4 case",
-                      dpi=_DPI)
-        peaks = tables["harmonic_peaks"]
-        _show(report, peaks, ["configuration", "height", "mass", "grid_peak_u_x", "peak_u_x",
-                              "peak_frequency_u_x", "grid_peak_u_z", "peak_u_z",
-                              "peak_frequency_u_z"],
-              caption="Largest amplitude under the Section 4 load at every configuration")
-        report.section("Comparison with paper Table 4", id="table4", level=3)
-        _data(report, written, "comparison")
-        report.paragraph(table4_text(study))
-        _comparison_section(report, comparison, 4, unit=None, percent=False,
-                            caption="Paper Table 4 (read in m and rad) against ours, 1 Hz grid")
 
-    if milling is not None:
-        report.section("Milling: vibration ranges", id="milling")
-        _data(report, written, "vibration_ranges", "resonances", "resonance_ranges")
-        cut = milling.conditions[0]
-        report.paragraph(
-            "Steady-state platform vibration under the paper's cuts (Ti6Al4V, "
-            f"{cut.n_teeth}-flute {cut.diameter * PER_MM:g} mm end mill; roughing a = 4 mm, "
-            "f_z = 0.15 mm; finishing a = 1 mm, f_z = 0.10 mm; a_e = 20 mm), summed over the "
-            "harmonics of the "
-            f"tooth-passing frequency, over {milling.sweep.spindle_speed_rpm.size} spindle speeds "
-            f"in {rpm_range(study)} including every resonance speed. Amplitude is half the "
-            "peak-to-peak range over a tooth period.")
-        report.figure(figures["ranges"], "Translation amplitude against spindle speed: band "
-                      "from the least to the most affected configuration, with the amplitude "
-                      "limit", dpi=_DPI)
-        worst = most_affected_configuration(study)
-        report.figure(figures["sweep"], "All six DOFs against spindle speed for the "
-                      f"most affected configuration ({study.configurations[worst].label})",
-                      dpi=_DPI)
-        report.section("Comparison with paper Table 5", id="table5", level=3)
-        _data(report, written, "resonance_ranges", "comparison")
-        report.paragraph(table5_text(study))
-        _comparison_section(report, comparison, 5, unit="Hz", percent=False,
-                            caption="Paper Table 5 (resonance frequencies) against ours")
-        report.section("Comparison with paper Table 6", id="table6", level=3)
-        _data(report, written, "vibration_ranges", "comparison")
-        report.paragraph(table6_text(study))
-        _comparison_section(report, comparison, 6, unit=None, percent=False,
-                            caption="Paper Table 6 (vibration ranges, m and rad) against ours")
+def _harmonic_section(report: HtmlReport, study: PlatformStudy, tables: Mapping[str, Table],
+                      written: Sequence[str],
+                      figures: Mapping[str, RenderedFigure]) -> None:
+    """The Section 4 harmonic response and Table 4."""
+    harmonic = study.harmonic
+    assert harmonic is not None  # called only when the study has it
+    comparison = tables["comparison"]
+    lateral = harmonic.resonance_of("u_x")
+    case = harmonic.case
+    report.section("Harmonic response (paper Section 4)", id="harmonic")
+    _data(report, written, "harmonic_peaks", "harmonic_response", UFF_NAME)
+    report.paragraph(
+        f"F = {list(case.force)} N and M = {list(case.moment)} N m at the {{P}} origin, pose "
+        f"Z = {case.position[2] * PER_MM:g} mm, {case.mass:g} kg, "
+        f"{case.f_min:g}–{case.f_max:g} Hz on a {case.f_step:g} Hz grid plus "
+        f"{case.resonance_points} points across every mode's half-power band. The lateral "
+        f"resonance is at {lateral:.2f} Hz. The FRFs "
+        f"(6 DOFs × 6 load components) are in {UFF_NAME} (UFF 58).")
+    report.figure(figures["harmonic"], "Amplitude of the platform DOFs, Section 4 case",
+                  dpi=_DPI)
+    peaks = tables["harmonic_peaks"]
+    _show(report, peaks, ["configuration", "height", "mass", "grid_peak_u_x", "peak_u_x",
+                          "peak_frequency_u_x", "grid_peak_u_z", "peak_u_z",
+                          "peak_frequency_u_z"],
+          caption="Largest amplitude under the Section 4 load at every configuration")
+    report.section("Comparison with paper Table 4", id="table4", level=3)
+    _data(report, written, "comparison")
+    report.paragraph(table4_text(study))
+    _comparison_section(report, comparison, 4, unit=None, percent=False,
+                        caption="Paper Table 4 (read in m and rad) against ours, 1 Hz grid")
 
-        report.section("Safe-operation map", id="safe-map")
-        _data(report, written, "safe_map", "safe_bands")
-        report.paragraph(safe_text(study, safe_rows))
-        report.figure(figures["safe"], "Spindle speeds at which every translation amplitude "
-                      "stays within the limit (forced vibration), per configuration", dpi=_DPI)
-        safe_table = tables["safe_map"]
-        distinct = {milling.operations[o] for o in distinct_cuts(study)}
-        shown_rows = [r for r in safe_table.rows if r["operation"] in distinct]
-        _show(report, safe_table, ["configuration", "operation", "safe_fraction_forced",
-                                   "safe_fraction", "n_bands_forced", "safe_above"],
-              rows=shown_rows,
-              caption="Share of the spindle-speed range that is safe (every cut and the bands: "
-              "safe_map.csv, safe_bands.csv)")
 
-        if milling.lobes is not None:
-            report.section("Chatter stability", id="chatter")
-            _data(report, written, "chatter")
-            report.paragraph("Regenerative chatter at the tool point from the platform's "
-                             "tool-point receptance (zero-order method of Altintas and Budak, "
-                             "rigid tool), for the stiffest and the softest configuration; "
-                             "dashed: the cuts' axial depths.")
-            for index in sketch:
-                report.figure(figures[f"lobes-{index}"], "Stability limit against spindle "
-                              f"speed, configuration {study.configurations[index].number}",
-                              dpi=_DPI)
-            chatter = tables["chatter"]
-            _show(report, chatter, ["configuration", "operation", "axial_depth", "critical_depth",
-                                    "stable_fraction"],
-                  rows=[r for r in chatter.rows if r["operation"] in distinct],
-                  caption="Chatter limits at the tool point")
+def _milling_sections(report: HtmlReport, study: PlatformStudy, tables: Mapping[str, Table],
+                      written: Sequence[str],
+                      figures: Mapping[str, RenderedFigure]) -> None:
+    """Milling vibration, Tables 5 and 6, the safe-operation map and chatter."""
+    milling = study.milling
+    assert milling is not None  # called only when the study has it
+    comparison = tables["comparison"]
+    safe_rows = tables["safe_map"].rows
+    sketch = sketched_configurations(study)
+    report.section("Milling: vibration ranges", id="milling")
+    _data(report, written, "vibration_ranges", "resonances", "resonance_ranges")
+    cut = milling.conditions[0]
+    report.paragraph(
+        "Steady-state platform vibration under the paper's cuts (Ti6Al4V, "
+        f"{cut.n_teeth}-flute {cut.diameter * PER_MM:g} mm end mill; roughing a = 4 mm, "
+        "f_z = 0.15 mm; finishing a = 1 mm, f_z = 0.10 mm; a_e = 20 mm), summed over the "
+        "harmonics of the "
+        f"tooth-passing frequency, over {milling.sweep.spindle_speed_rpm.size} spindle speeds "
+        f"in {rpm_range(study)} including every resonance speed. Amplitude is half the "
+        "peak-to-peak range over a tooth period.")
+    report.figure(figures["ranges"], "Translation amplitude against spindle speed: band "
+                  "from the least to the most affected configuration, with the amplitude "
+                  "limit", dpi=_DPI)
+    worst = most_affected_configuration(study)
+    report.figure(figures["sweep"], "All six DOFs against spindle speed for the "
+                  f"most affected configuration ({study.configurations[worst].label})",
+                  dpi=_DPI)
+    report.section("Comparison with paper Table 5", id="table5", level=3)
+    _data(report, written, "resonance_ranges", "comparison")
+    report.paragraph(table5_text(study))
+    _comparison_section(report, comparison, 5, unit="Hz", percent=False,
+                        caption="Paper Table 5 (resonance frequencies) against ours")
+    report.section("Comparison with paper Table 6", id="table6", level=3)
+    _data(report, written, "vibration_ranges", "comparison")
+    report.paragraph(table6_text(study))
+    _comparison_section(report, comparison, 6, unit=None, percent=False,
+                        caption="Paper Table 6 (vibration ranges, m and rad) against ours")
+
+    report.section("Safe-operation map", id="safe-map")
+    _data(report, written, "safe_map", "safe_bands")
+    report.paragraph(safe_text(study, safe_rows))
+    report.figure(figures["safe"], "Spindle speeds at which every translation amplitude "
+                  "stays within the limit (forced vibration), per configuration", dpi=_DPI)
+    safe_table = tables["safe_map"]
+    distinct = {milling.operations[o] for o in distinct_cuts(study)}
+    shown_rows = [r for r in safe_table.rows if r["operation"] in distinct]
+    _show(report, safe_table, ["configuration", "operation", "safe_fraction_forced",
+                               "safe_fraction", "n_bands_forced", "safe_above"],
+          rows=shown_rows,
+          caption="Share of the spindle-speed range that is safe (every cut and the bands: "
+          "safe_map.csv, safe_bands.csv)")
+
+    if milling.lobes is not None:
+        report.section("Chatter stability", id="chatter")
+        _data(report, written, "chatter")
+        report.paragraph("Regenerative chatter at the tool point from the platform's "
+                         "tool-point receptance (zero-order method of Altintas and Budak, "
+                         "rigid tool), for the stiffest and the softest configuration; "
+                         "dashed: the cuts' axial depths.")
+        for index in sketch:
+            report.figure(figures[f"lobes-{index}"], "Stability limit against spindle "
+                          f"speed, configuration {study.configurations[index].number}",
+                          dpi=_DPI)
+        chatter = tables["chatter"]
+        _show(report, chatter, ["configuration", "operation", "axial_depth", "critical_depth",
+                                "stable_fraction"],
+              rows=[r for r in chatter.rows if r["operation"] in distinct],
+              caption="Chatter limits at the tool point")
+
+
+def _build(study: PlatformStudy, tables: Mapping[str, Table],
+           files: Sequence[tuple[str, str, str]], provenance: Mapping[str, Any],
+           figures: Mapping[str, RenderedFigure], nav: Sequence[tuple[str, str]] = ()
+           ) -> HtmlReport:
+    milling = study.milling
+    report = HtmlReport("Hexapod table: platform vibration report",
+                        subtitle=f"{len(study.configurations)} configurations, "
+                        f"{0 if milling is None else len(milling.operations)} cuts, pod table "
+                        "with "
+                        f"{study.pods.n_rows} tested lengths "
+                        f"({study.pods.pod_length.min() * PER_MM:.1f}–"
+                        f"{study.pods.pod_length.max() * PER_MM:.1f} mm)", nav=nav)
+    written = [name for name, _, _ in files]
+    _summary_section(report, study, tables)
+    _modes_sections(report, study, tables, written, figures)
+    if study.harmonic is not None:
+        _harmonic_section(report, study, tables, written, figures)
+    if study.milling is not None:
+        _milling_sections(report, study, tables, written, figures)
 
     report.section("Machine-readable outputs", id="outputs")
     report.paragraph("Beside this file: every table as CSV (header 'name [unit]') and JSON "
