@@ -13,14 +13,15 @@ import time
 
 import numpy as np
 
+from hexvib.dynamics import PlatformDynamics
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import PlatformInertia
-from hexvib.machining import PlatformDynamics, sweep_spindle_speed
 from hexvib.milling import paper_condition
 from hexvib.modal import modal_analysis, modal_sweep
 from hexvib.model import PlatformModel
 from hexvib.pods import PodTables
 from hexvib.pose import Pose
+from hexvib.spindle import sweep_spindle_speed
 from hexvib.uncertainty import frequency_uncertainty, monte_carlo, natural_frequencies_of
 from modalid.podtable import PodTable
 

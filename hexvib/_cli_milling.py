@@ -20,35 +20,28 @@ from typing import Any
 import numpy as np
 
 from hexvib._cli_damping import add_damping_arguments, damping_options, other_damping
+from hexvib._cliopts import MASS_KG, add_model_arguments, check_mass, model_inputs, point_mm
+from hexvib.configurations import PAPER_CONFIGURATIONS, PAPER_OPERATIONS, TableConfiguration
+from hexvib.dynamics import PlatformDynamics
 from hexvib.errors import HexvibError, MillingInputError
-from hexvib.machining import (
-    DOF_UNITS,
-    PAPER_CONFIGURATIONS,
-    PAPER_OPERATIONS,
-    PlatformDynamics,
-    ResonanceTable,
-    SafeOperationMap,
-    SpindleSweep,
-    TableConfiguration,
-    chatter_limits,
-    resonance_table,
-    safe_operation_map,
-    sweep_spindle_speed,
-)
 from hexvib.milling import TI6AL4V_BUDAK_1996, MillingCondition, paper_condition
-from hexvib.model import DOFS
+from hexvib.model import DOF_UNITS, DOFS
 from hexvib.pose import Pose
+from hexvib.report.tables import safe_bands_table
+from hexvib.resonances import ResonanceTable, resonance_table
+from hexvib.safemap import chatter_limits, safe_operation_map
+from hexvib.spindle import SpindleSweep, sweep_spindle_speed
 from modalid._cliargs import integer, output_folder, real, require_memory
 from modalid.io.atomic import atomic_output, atomic_write_text
+from modalid.units import MM
 
 __all__ = ["add_milling_parsers"]
 
-_MM = 1e-3
 _DEFAULT_LIMIT = 10e-6
 _BYTES_PER_SPEED = 4096  # per spindle speed, configuration and cut: harmonics, amplitudes,
 #                          chatter limit and CSV row, an upper estimate
 _CONFIGURATIONS_HELP = "\n".join(
-    f"{c.number} = Z {c.height / _MM:g} mm, {c.mass:g} kg ({c.label.split(',')[0]})"
+    f"{c.number} = Z {c.height / MM:g} mm, {c.mass:g} kg ({c.label.split(',')[0]})"
     for c in PAPER_CONFIGURATIONS)
 
 
@@ -58,7 +51,6 @@ def _write(text: str) -> None:
 
 # -- inputs ------------------------------------------------------------------------------
 def _add_common(parser: argparse.ArgumentParser) -> None:
-    from hexvib.cli import add_model_arguments, point_mm
 
     parser.add_argument("--rpm", nargs=3, type=real(low=0.0, low_open=True, unit="rpm"),
                         default=(200.0, 20000.0, 1.0), metavar=("FROM", "TO", "STEP"),
@@ -81,8 +73,8 @@ def _configurations(args: argparse.Namespace) -> list[TableConfiguration]:
         if args.mass is None:
             raise MillingInputError("--pose needs --mass KG")
         mass = float(args.mass)
-        return [TableConfiguration(0, f"pose {list(args.pose)} mm/deg, {mass:g} kg",
-                                   Pose.from_mm_deg(*args.pose), mass)]
+        return [TableConfiguration(number=0, label=f"pose {list(args.pose)} mm/deg, {mass:g} kg",
+                                   pose=Pose.from_mm_deg(*args.pose), mass=mass)]
     if args.mass is not None:
         raise MillingInputError("--mass goes with --pose; --config takes Table 2's mass")
     _check_configurations([args.config])
@@ -107,21 +99,23 @@ def _check_speeds(rpm: tuple[float, float, float], n_cases: int) -> None:
 
 
 def _dynamics(args: argparse.Namespace, configurations: list[TableConfiguration],
-              skipped: list[str] | None = None) -> tuple[list[PlatformDynamics], Any]:
-    """Dynamics per configuration; with a ``skipped`` list, a configuration outside the
-    workspace or the pod table's tested range is listed there (one line) instead of raising,
-    as long as another one is computed."""
-    from hexvib.cli import check_mass, model_inputs
+              skipped: list[str] | None = None
+              ) -> tuple[list[PlatformDynamics], Any, list[TableConfiguration]]:
+    """Dynamics per configuration, the model inputs and the configurations computed; with a
+    ``skipped`` list, a configuration outside the workspace or the pod table's tested range is
+    listed there (one line) instead of raising, as long as another one is computed."""
     from hexvib.errors import WorkspaceError
     from hexvib.model import PlatformModel
     from modalid.errors import ExtrapolationError
 
     inputs = model_inputs(args)
     for configuration in configurations:
-        option = "--mass" if configuration.number == 0 else f"configuration {configuration.number}"
+        table2 = any(configuration is row for row in PAPER_CONFIGURATIONS)
+        option = f"configuration {configuration.number}" if table2 else "--mass"
         check_mass(configuration.mass, inputs.geometry, option)
-    point = None if args.tool_point is None else np.asarray(args.tool_point) * _MM
+    point = None if args.tool_point is None else np.asarray(args.tool_point) * MM
     dynamics = []
+    kept = []
     first_error: WorkspaceError | ExtrapolationError | None = None
     for configuration in configurations:
         try:
@@ -138,9 +132,10 @@ def _dynamics(args: argparse.Namespace, configurations: list[TableConfiguration]
             continue
         dynamics.append(PlatformDynamics.from_model(model, tool_point=point,
                                                     label=configuration.label))
+        kept.append(configuration)
     if not dynamics and first_error is not None:
         raise first_error
-    return dynamics, inputs
+    return dynamics, inputs, kept
 
 
 # -- tables ------------------------------------------------------------------------------
@@ -155,7 +150,7 @@ def _other_damping_peaks(args: argparse.Namespace, condition: MillingCondition
     sweep = sweep_spindle_speed(dynamics, condition, tuple(args.rpm))
     worst = np.argmax(sweep.amplitude[0, 0], axis=-1)
     return {"damping": other.damping,
-            "damping_ratios": sweep.damping_ratios[0].tolist(),
+            "damping_ratios": sweep.zeta[0].tolist(),
             "max_amplitude": {name: {"amplitude": float(sweep.amplitude[0, 0, d, worst[d]]),
                                      "spindle_speed": float(sweep.spindle_speed_rpm[worst[d]])}
                               for d, name in enumerate(DOFS)}}
@@ -191,8 +186,8 @@ def _resonance_rows(table: ResonanceTable, op: int, threshold: float) -> list[di
         rows.append({
             "configuration": table.configurations[table.configuration[i]],
             "mode": int(table.mode[i]) + 1,
-            "natural_frequency": float(table.natural_frequency[i]),
-            "damping_ratio": float(table.damping_ratio[i]),
+            "natural_frequency": float(table.f_d[i]),
+            "damping_ratio": float(table.zeta[i]),
             "harmonic": int(table.harmonic[i]),
             "tooth_frequency": float(table.tooth_frequency[i]),
             "spindle_speed": float(table.spindle_speed_rpm[i]),
@@ -212,7 +207,7 @@ _UNITS = {"spindle_speed": "rpm", "tooth_frequency": "Hz", "natural_frequency": 
 def _run_milling(args: argparse.Namespace) -> int:
     condition = _operation_condition(args.operation, args.direction)
     _check_speeds(args.rpm, 1)
-    dynamics, inputs = _dynamics(args, _configurations(args))
+    dynamics, inputs, _ = _dynamics(args, _configurations(args))
     sweep = sweep_spindle_speed(dynamics, condition, tuple(args.rpm))
     table = resonance_table(dynamics, condition, (args.rpm[0], args.rpm[1]))
     chatter = None
@@ -231,8 +226,8 @@ def _run_milling(args: argparse.Namespace) -> int:
                                  "k_r": condition.coefficients.k_r,
                                  "k_a": condition.coefficients.k_a,
                                  "source": condition.coefficients.source},
-        "natural_frequencies": sweep.natural_frequencies[0].tolist(),
-        "damping_ratios": sweep.damping_ratios[0].tolist(),
+        "natural_frequencies": sweep.f_d[0].tolist(),
+        "damping_ratios": sweep.zeta[0].tolist(),
         "force_harmonics": sweep.force_harmonics[0],
         "n_speeds": int(sweep.spindle_speed_rpm.size),
         "max_amplitude": {name: {"amplitude": float(sweep.amplitude[0, 0, d, worst[d]]),
@@ -264,8 +259,8 @@ def _run_milling(args: argparse.Namespace) -> int:
         _write(json.dumps(report, indent=2))
         return 0
     _write(f"{report['configuration']}; {report['operation']} "
-           f"(a = {condition.axial_depth / _MM:g} mm, f_z = "
-           f"{condition.feed_per_tooth / _MM:g} mm, Z = {condition.n_teeth}); "
+           f"(a = {condition.axial_depth / MM:g} mm, f_z = "
+           f"{condition.feed_per_tooth / MM:g} mm, Z = {condition.n_teeth}); "
            f"{report['n_speeds']} speeds {args.rpm[0]:g}-{args.rpm[1]:g} rpm")
     _write("natural frequencies [Hz]: " + " ".join(f"{f:.1f}" for f in
                                                     report["natural_frequencies"]))
@@ -281,33 +276,14 @@ def _run_milling(args: argparse.Namespace) -> int:
     _write(f"{len(report['resonances'])} resonances k f = f_n (excited DOFs >= 5 % of the "
            "DOF's largest modal peak)")
     if critical is not None:
-        _write(f"chatter: absolute stable depth {critical / _MM:.4g} mm at the tool point "
-               f"(cut a = {condition.axial_depth / _MM:g} mm)")
+        _write(f"chatter: absolute stable depth {critical / MM:.4g} mm at the tool point "
+               f"(cut a = {condition.axial_depth / MM:g} mm)")
     if args.output is not None:
         _write(f"wrote {args.output}")
     return 0
 
 
 # -- hexvib map ----------------------------------------------------------------------------
-def _bands_csv(safe_map: SafeOperationMap) -> str:
-    buffer = io.StringIO()
-    buffer.write(f"# safe spindle-speed bands: translation amplitude <= {safe_map.limit:g} m"
-                 + (f", rotation <= {safe_map.rotation_limit:g} rad"
-                    if safe_map.rotation_limit is not None else "")
-                 + (", axial depth below the chatter limit"
-                    if safe_map.chatter_limit is not None else "") + "\n")
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(["configuration", "height [m]", "mass [kg]", "operation", "from [rpm]",
-                     "to [rpm]"])
-    sweep = safe_map.sweep
-    for c, name in enumerate(sweep.configurations):
-        for o, op in enumerate(sweep.operations):
-            for low, high in safe_map.bands(c, o):
-                writer.writerow([name, f"{sweep.heights[c]:.6g}", f"{sweep.masses[c]:g}", op,
-                                 f"{low:.3f}", f"{high:.3f}"])
-    return buffer.getvalue()
-
-
 def _ranges_csv(header: str, operations: tuple[str, ...], ranges: np.ndarray,
                 unit_of: tuple[str, ...]) -> str:
     buffer = io.StringIO()
@@ -349,9 +325,11 @@ def _run_map(args: argparse.Namespace) -> int:
             raise MillingInputError("--config picks Table 2 configurations, --heights "
                                     "defines others instead: give one or the other")
         masses = args.masses or [40.6, 90.6]
-        configurations = [TableConfiguration(0, f"Z {z:g} mm, {m:g} kg",
-                                             Pose.from_mm_deg(0, 0, z), m)
-                          for z in args.heights for m in masses]
+        # numbered 1.. in grid order: the configuration column of safe_bands.csv
+        configurations = [TableConfiguration(number=n, label=f"Z {z:g} mm, {m:g} kg",
+                                             pose=Pose.from_mm_deg(0, 0, z), mass=m)
+                          for n, (z, m) in enumerate(
+                              ((z, m) for z in args.heights for m in masses), start=1)]
     elif args.masses:
         raise MillingInputError("--masses needs --heights (Table 2 fixes the masses)")
     else:
@@ -359,7 +337,7 @@ def _run_map(args: argparse.Namespace) -> int:
         configurations = [PAPER_CONFIGURATIONS[n - 1] for n in (args.config or range(1, 7))]
     _check_speeds(args.rpm, len(configurations) * len(operations))
     skipped: list[str] = []
-    dynamics, inputs = _dynamics(args, configurations, skipped)
+    dynamics, inputs, kept = _dynamics(args, configurations, skipped)
     sweep = sweep_spindle_speed(dynamics, operations, tuple(args.rpm))
     if args.output is not None:
         plot_milling.start_sweep_figures(sweep)  # rendered while the chatter limits compute
@@ -376,9 +354,10 @@ def _run_map(args: argparse.Namespace) -> int:
     fraction = safe_map.safe_fraction()
     forced_fraction = safe_map.safe_fraction(include_chatter=False)
     report: dict[str, Any] = {
-        "configurations": [{"label": d.label, "height": d.height, "mass": d.mass,
-                            "natural_frequencies": d.natural_frequencies.tolist()}
-                           for d in dynamics],
+        "configurations": [{"number": c.number, "label": d.label, "height": d.height,
+                            "mass": d.mass,
+                            "natural_frequencies": d.f_d.tolist()}
+                           for c, d in zip(kept, dynamics, strict=True)],
         "operations": list(sweep.operations),
         "cutting_coefficients_source": TI6AL4V_BUDAK_1996.source,
         "limit": args.limit,
@@ -424,7 +403,8 @@ def _run_map(args: argparse.Namespace) -> int:
         atomic_write_text(folder / "table6_vibration_ranges.csv", _ranges_csv(
             "min / max over configurations of the largest amplitude over spindle speed",
             sweep.operations, table6, DOF_UNITS), inputs=inputs.files)
-        atomic_write_text(folder / "safe_bands.csv", _bands_csv(safe_map), inputs=inputs.files)
+        bands = safe_bands_table(safe_map, [c.number for c in kept], include_chatter=True)
+        atomic_write_text(folder / "safe_bands.csv", bands.to_csv(), inputs=inputs.files)
         atomic_write_text(folder / "map.json", json.dumps(report, indent=1),
                           inputs=inputs.files)
         for path, figure in plot_milling.map_figures(sweep, lobes, safe_map, operations,
@@ -459,7 +439,6 @@ def _skipped_exit(skipped: list[str]) -> int:
 
 def add_milling_parsers(subparsers: Any) -> None:
     """Add ``milling`` and ``map`` to a ``hexvib`` subparsers object."""
-    from hexvib.cli import MASS_KG
 
     milling = subparsers.add_parser(
         "milling", help="platform vibration under the paper's milling forces",

@@ -6,8 +6,8 @@ with one line on stderr and exit code 2.
 
 Adding a subcommand: write ``register(subparsers)`` that calls ``subparsers.add_parser(...)``
 and ``set_defaults(func=run)`` with ``run(args) -> int``, and append ``(name, register)`` to
-:data:`COMMANDS`. :func:`add_model_arguments` and :func:`model_inputs` give the shared
-geometry / pods / mass / inertia options.
+:data:`COMMANDS`. :func:`hexvib._cliopts.add_model_arguments` and
+:func:`hexvib._cliopts.model_inputs` give the shared geometry / pods / mass / inertia options.
 """
 
 from __future__ import annotations
@@ -18,20 +18,28 @@ import io
 import json
 import sys
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from modalid_datasets import dataset_path
 
 from hexvib import __version__
 from hexvib._cli_damping import add_damping_arguments, damping_options
 from hexvib._cli_milling import add_milling_parsers
 from hexvib._cli_update import register_update
+from hexvib._cliopts import (
+    MASS_KG,
+    MAX_POINT_MM,
+    ModelInputs,
+    add_model_arguments,
+    add_pod_range_arguments,
+    check_mass,
+    model_inputs,
+    pods_of,
+    point_mm,
+)
 from hexvib.errors import HexvibError, HexvibInputError
-from hexvib.geometry import HexapodGeometry
-from hexvib.inertia import PlatformInertia
 from hexvib.modal import STATUS_CODES, ModeLabel, modal_analysis
 from hexvib.model import DOFS, PlatformModel
 from hexvib.pods import PodTables
@@ -49,23 +57,12 @@ from modalid._cliargs import (
 )
 from modalid.errors import ModalidError
 from modalid.io.atomic import atomic_write_text
-from modalid.io.podtable import read_podtable_csv
-from modalid.podtable import PodTable
+from modalid.units import DEG, MM, PER_DEG, PER_MM
 
-__all__ = ["COMMANDS", "MASS_KG", "ModelInputs", "add_model_arguments",
-           "add_pod_range_arguments", "build_parser", "check_mass", "main", "model_inputs",
-           "point_mm"]
+__all__ = ["COMMANDS", "build_parser", "main"]
 
-_MM = 1e-3
-_MAX_POINT_MM = 1e4  # a load / tool point 10 m from {P} is a unit slip (mm), not the table
 _BYTES_PER_LINE = 4096  # harmonic: 6x6 complex FRF, amplitudes and CSV text per line, upper
 _BYTES_PER_POSE = 4096  # sweep: 6x6 matrices, eigen-solution and CSV row per grid point, upper
-
-MASS_KG = real(low=0.0, low_open=True, unit="kg")
-"""Type of every moving-mass option [kg]: finite and > 0 (the payload range is checked next)."""
-
-point_mm = real(low=-_MAX_POINT_MM, high=_MAX_POINT_MM, unit="mm")
-"""Type of a coordinate of a load or tool point in ``{P}`` [mm], within 10 m of the origin."""
 
 _UNITS_MODES = {
     "natural_frequencies": "Hz",
@@ -82,145 +79,6 @@ _UNITS_MODES = {
     "mass": "kg",
     "inertia_about_origin": "kg m^2 (about the {P} origin, {P} axes)",
 }
-
-
-# -- shared model options ---------------------------------------------------------------
-def add_model_arguments(parser: argparse.ArgumentParser, *, single_pose: bool = True) -> None:
-    """Options shared by the subcommands: geometry, pods, mass, inertia, mass form (and pose)."""
-    if single_pose:
-        parser.add_argument("--pose", nargs=6, type=real(), required=True,
-                            metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
-                            help="platform centre position [mm] and angles of R = Rz Ry Rx "
-                                 "[deg], as the paper's Table 2 (e.g. 0 0 930 0 0 0)")
-        parser.add_argument("--mass", type=MASS_KG, required=True, metavar="KG",
-                            help="moving mass, platform plus payload [kg], within the "
-                                 "geometry's payload range (paper: 40.6-90.6 kg)")
-        parser.add_argument("--pod-tables", type=Path, metavar="FILE",
-                            help="per-pod table CSV: the pod table CSV with a 'pod' column "
-                                 "(1-6), one table per pod (hexvib.pods); not with --pods")
-        parser.add_argument("--allow-near-singular", action="store_true",
-                            help="accept a pose whose pod-length error gain exceeds the "
-                                 "singularity margin (docs/hexvib_singularity.md); default: "
-                                 "such a pose is refused")
-    group = parser.add_mutually_exclusive_group()
-    group.add_argument("--inertia", nargs=3, type=real(low=0.0, low_open=True, unit="kg m^2"),
-                       metavar=("IXX", "IYY", "IZZ"),
-                       help="principal inertia of platform plus payload about the {P} origin "
-                            "[kg m^2], each > 0, mass centre at the origin (default: see "
-                            "--payload-shape)")
-    group.add_argument("--inertia-file", type=Path, metavar="FILE",
-                       help="inertia file (JSON, one body per mass, as `hexvib update` writes; "
-                            "docs/hexvib_updating.md)")
-    group.add_argument("--payload-shape", choices=("cube", "scaled"), default="cube",
-                       help="default inertia: 'cube' = bare platform plus a steel cube on its "
-                            "top face (default); 'scaled' = bare platform scaled to the mass")
-    parser.add_argument("--pods", type=Path, nargs="+" if not single_pose else None,
-                        metavar="FILE",
-                        help="pod table CSV (default: the bundled paper Table 1)")
-    parser.add_argument("--geometry", type=Path, metavar="FILE",
-                        help="geometry TOML / JSON (default: the paper's Appendix 1)")
-    add_pod_range_arguments(parser)
-    parser.add_argument("--mass-form", choices=("rigid_body", "paper"), default="paper",
-                        help="M_V block-diagonal as eq. (10) ('paper', default) or with the "
-                             "translation-rotation coupling of an offset mass centre "
-                             "('rigid_body')")
-    parser.add_argument("--json", action="store_true",
-                        help="print JSON (with a units object) instead of text")
-
-
-def add_pod_range_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--extrapolate`` and ``--constant-pods``: what to do beyond the tested pod lengths."""
-    parser.add_argument("--extrapolate", action="store_true",
-                        help="compute poses whose pod lengths are outside the pod table's "
-                             "tested range by continuing its law beyond the end rows (1/K_T "
-                             "and C_T linear in L), marked as extrapolated; default: such "
-                             "poses are reported and not computed")
-    parser.add_argument("--constant-pods", action="store_true",
-                        help="use a one-row pod table's K_T and C_T at every pod length")
-
-
-@dataclass(frozen=True)
-class ModelInputs:
-    """Geometry, pod tables, inertia factory and the input files they came from."""
-
-    geometry: HexapodGeometry
-    pods: tuple[PodTable, ...]
-    inertia_of: Callable[[float], PlatformInertia]
-    inertia_text: str
-    files: tuple[Path, ...]
-    pod_tables: PodTables | None = None
-    pod_tables_path: Path | None = None
-
-
-def pods_of(args: argparse.Namespace, inputs: ModelInputs) -> PodTable | PodTables:
-    """The per-pod tables of ``--pod-tables`` if given, else the first ``--pods`` table."""
-    return inputs.pod_tables if inputs.pod_tables is not None else inputs.pods[0]
-
-
-def model_inputs(args: argparse.Namespace) -> ModelInputs:
-    """Read the geometry and pod tables named by :func:`add_model_arguments` options."""
-    files: list[Path] = []
-    if args.geometry is not None:
-        geometry = HexapodGeometry.from_file(args.geometry)
-        files.append(args.geometry)
-    else:
-        geometry = HexapodGeometry.paper()
-    pod_files = args.pods if isinstance(args.pods, list) else (
-        [args.pods] if args.pods is not None else [])
-    if pod_files:
-        pods = tuple(read_podtable_csv(path) for path in pod_files)
-        files.extend(pod_files)
-        if getattr(args, "constant_pods", False):
-            for path, table in zip(pod_files, pods, strict=True):
-                if table.n_rows != 1:
-                    raise HexvibInputError(
-                        f"{path}: --constant-pods needs a one-row pod table; this one has "
-                        f"{table.n_rows} rows ({table.range_text})")
-            pods = tuple(table.as_constant() for table in pods)
-    else:
-        pods = (read_podtable_csv(dataset_path("paper_table1.csv")),)
-    if args.inertia is not None:
-        principal = np.asarray(args.inertia, dtype=np.float64)
-
-        def inertia_of(mass: float) -> PlatformInertia:
-            return PlatformInertia(mass, np.diag(principal), description=(
-                f"given principal inertia {principal.tolist()} kg m^2 about the {{P}} origin"))
-
-        text = f"--inertia {principal.tolist()} kg m^2"
-    elif args.inertia_file is not None:
-        from hexvib.inertia_file import body_for_mass, read_inertia_file
-
-        bodies, inertia_path = read_inertia_file(args.inertia_file), args.inertia_file
-        files.append(inertia_path)
-
-        def inertia_of(mass: float) -> PlatformInertia:
-            return body_for_mass(bodies, mass, inertia_path)
-
-        text = f"--inertia-file {inertia_path}"
-    elif args.payload_shape == "scaled":
-        def inertia_of(mass: float) -> PlatformInertia:
-            return PlatformInertia.paper_default().scaled_to(mass)
-
-        text = "bare platform scaled to the mass"
-    else:
-        inertia_of = PlatformInertia.paper_default
-        text = "bare platform + steel payload cube (PlatformInertia.paper_default)"
-    return ModelInputs(geometry, pods, inertia_of, text, tuple(files))
-
-
-def check_mass(mass: float, geometry: HexapodGeometry, option: str = "--mass") -> None:
-    """The one rule for every moving mass of the command line: inside the payload range.
-
-    Raises
-    ------
-    HexvibInputError
-        If ``mass`` [kg] is outside ``geometry.payload_mass_range`` (names the option).
-    """
-    low, high = geometry.payload_mass_range
-    if not (low - 1e-9 <= mass <= high + 1e-9):
-        raise HexvibInputError(
-            f"{option} {mass:g} kg is outside the geometry's payload range {low:g}-{high:g} kg"
-        )
 
 
 def _single_model(args: argparse.Namespace) -> tuple[PlatformModel, ModelInputs]:
@@ -256,7 +114,7 @@ def _model_summary(model: PlatformModel, inputs: ModelInputs) -> dict[str, Any]:
         "pods": dict(inputs.pods[0].provenance).get("path", "paper Table 1"),
         **({"pod_tables": str(inputs.pod_tables_path)} if inputs.pod_tables else {}),
         "damping": model.damping_model,
-        "pod_lengths": (model.pod_lengths / _MM).round(6).tolist(),
+        "pod_lengths": (model.pod_lengths / MM).round(6).tolist(),
     }
 
 
@@ -286,7 +144,7 @@ def _run_modes(args: argparse.Namespace) -> int:
         return 0
     print(f"pose {model.pose.describe()}; mass {model.inertia.mass:g} kg ({inputs.inertia_text}); "
           f"M_V form {model.mass_form}; {model.damping_model} damping")
-    print("pod lengths [mm]: " + " ".join(f"{v / _MM:.2f}" for v in model.pod_lengths))
+    print("pod lengths [mm]: " + " ".join(f"{v / MM:.2f}" for v in model.pod_lengths))
     print(f"{'mode':>4} {'f_n [Hz]':>10} {'zeta':>9} {'label':>10}  dominant energy share")
     for r in range(6):
         share = float(np.max(modes.energy[r]))
@@ -312,7 +170,7 @@ def _run_harmonic(args: argparse.Namespace) -> int:
     require_memory(args.n, _BYTES_PER_LINE, "frequency lines (--n)", HexvibInputError)
     model, inputs = _single_model(args)
     freq = np.linspace(args.fmin, args.fmax, args.n)
-    point = np.asarray(args.point, dtype=np.float64) * _MM
+    point = np.asarray(args.point, dtype=np.float64) * MM
     amplitudes = response_to_load(model, freq, args.force, args.moment, point)
     if not np.all(np.isfinite(amplitudes)):
         raise HexvibInputError(
@@ -393,7 +251,7 @@ def _register_harmonic(subparsers: Any) -> None:
     parser.add_argument("--point", nargs=3, type=point_mm, default=[0.0, 0.0, 0.0],
                         metavar=("PX", "PY", "PZ"),
                         help="force application point in {P} [mm], each within "
-                             f"+-{_MAX_POINT_MM:g} mm (default: the {{P}} origin)")
+                             f"+-{MAX_POINT_MM:g} mm (default: the {{P}} origin)")
     parser.add_argument("--fmin", type=real(low=0.0, unit="Hz"), required=True, metavar="HZ",
                         help="first frequency [Hz], >= 0")
     parser.add_argument("--fmax", type=real(low=0.0, low_open=True, unit="Hz"), required=True,
@@ -427,10 +285,9 @@ def _run_sweep(args: argparse.Namespace) -> int:
     for mass in masses:
         check_mass(float(mass), geometry)
     z_default = 0.5 * sum(geometry.stroke_z)
-    deg = np.pi / 180.0
-    x, y = _range(args.x, 0.0, _MM), _range(args.y, 0.0, _MM)
-    z = _range(args.z, z_default / _MM, _MM)
-    rx, ry, rz = (_range(values, 0.0, deg) for values in (args.rx, args.ry, args.rz))
+    x, y = _range(args.x, 0.0, MM), _range(args.y, 0.0, MM)
+    z = _range(args.z, z_default / MM, MM)
+    rx, ry, rz = (_range(values, 0.0, DEG) for values in (args.rx, args.ry, args.rz))
     n_points = float(np.prod([axis.size for axis in (x, y, z, rx, ry, rz)], dtype=float))
     require_memory(n_points * masses.size * len(inputs.pods), _BYTES_PER_POSE,
                    "grid points (--x ... --rz, --mass, --pods)", HexvibInputError)
@@ -505,7 +362,7 @@ def _sweep_csv(result: Any) -> str:
     header += [f"f_{r + 1} [Hz]" for r in range(6)] + [f"label_{r + 1}" for r in range(6)]
     header += [f"zeta_{r + 1} [1]" for r in range(6)]
     writer.writerow(header)
-    scales = [1.0, 1.0, 1e3, 1e3, 1e3, 180 / np.pi, 180 / np.pi, 180 / np.pi]
+    scales = [1.0, 1.0, PER_MM, PER_MM, PER_MM, PER_DEG, PER_DEG, PER_DEG]
     for index in np.ndindex(result.status.shape):
         coordinates = [float(axis[i]) * s for axis, i, s in
                        zip(result.axes, index, scales, strict=True)]

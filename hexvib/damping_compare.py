@@ -17,8 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from hexvib.machining import PlatformDynamics, SpindleSweep, sweep_spindle_speed
+from hexvib.dynamics import PlatformDynamics
 from hexvib.milling import MillingCondition
+from hexvib.spindle import SpindleSweep, sweep_spindle_speed
 
 __all__ = ["DampingComparison", "compare_damping"]
 
@@ -99,5 +100,5 @@ def compare_damping(used: SpindleSweep, used_model: str,
         used=used_model, other="viscous" if used_model == "hysteretic" else "hysteretic",
         configurations=tuple(used.configurations), operations=tuple(used.operations),
         peak_used=peak_used, peak_other=peak_other, speed_used=speed_used,
-        speed_other=speed_other, zeta_used=used.damping_ratios,
-        zeta_other=sweep.damping_ratios)
+        speed_other=speed_other, zeta_used=used.zeta,
+        zeta_other=sweep.zeta)

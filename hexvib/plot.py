@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from modalid.frf import FRF, FRFQuantity
 from modalid.plot import frf_unit
-from modalid.units import Quantity
+from modalid.units import PER_DEG, PER_MICRO, PER_MM, Quantity
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -34,7 +34,6 @@ __all__ = [
     "plot_mode_shapes",
     "plot_platform_modes",
     "plot_safe_operation_map",
-    "plot_stability_lobes",
     "plot_sweep",
     "plot_vibration_ranges",
     "plot_workspace_map",
@@ -44,7 +43,6 @@ DOF_NAMES = ("u_x", "u_y", "u_z", "theta_x", "theta_y", "theta_z")
 _DOF_TEXT = {"u_x": "$u_x$", "u_y": "$u_y$", "u_z": "$u_z$", "theta_x": r"$\theta_x$",
              "theta_y": r"$\theta_y$", "theta_z": r"$\theta_z$"}
 _ANGULAR = (Quantity.ANGLE, Quantity.ANGULAR_VELOCITY, Quantity.ANGULAR_ACCELERATION)
-_MICRO = 1e6
 _STYLES = ("-", "--", ":")  # equal curves (x and y modes of a symmetric pose) stay visible
 LOG_DECADES = 6
 """Decades shown below the peak on the logarithmic amplitude axes of harmonic responses."""
@@ -64,7 +62,7 @@ def plot_frequency_map(
     mode_labels: ArrayLike | None = None,
     x_label: str = "platform height Z",
     x_unit: str = "mm",
-    x_scale: float = 1e3,
+    x_scale: float = PER_MM,
     reference: tuple[ArrayLike, ArrayLike] | None = None,
     reference_label: str = "paper",
     marked: ArrayLike | None = None,
@@ -161,7 +159,7 @@ def plot_workspace_map(
     x_label: str = "X",
     y_label: str = "Y",
     xy_unit: str = "mm",
-    xy_scale: float = 1e3,
+    xy_scale: float = PER_MM,
     value_label: str = "lowest natural frequency",
     value_unit: str = "Hz",
     levels: int | ArrayLike = 8,
@@ -335,7 +333,6 @@ def plot_mode_shape(
         radius = float(np.max(np.linalg.norm(joints[:, :2] - centre[:2], axis=1)))
         scale = 0.25 * radius / largest if largest > 0 else 1.0
     moved = mode_shape_points(joints, motion * scale, origin=centre)
-    mm = 1e3
     shapes = [(joints, "0.6", "--", "undeformed"), (moved, "tab:red", "-", "mode shape")]
     if view == "3d":
         projections = [(0, 1, 2)]
@@ -356,20 +353,20 @@ def plot_mode_shape(
     fig = axes[0].figure
     names = "XYZ"
     for axis, dims in zip(axes, projections, strict=True):
-        ring = _ring(base) * mm
+        ring = _ring(base) * PER_MM
         axis.plot(*(ring[:, d] for d in dims), color="k", lw=1.5, label="base")
         for points, colour, style, label in shapes:
-            ring = _ring(points) * mm
+            ring = _ring(points) * PER_MM
             axis.plot(*(ring[:, d] for d in dims), color=colour, ls=style, lw=2.0,
                       label=f"platform, {label}")
             for i in range(6):
-                pod = np.vstack([base[i], points[i]]) * mm
+                pod = np.vstack([base[i], points[i]]) * PER_MM
                 axis.plot(*(pod[:, d] for d in dims), color=colour, ls=style, lw=1.0)
         axis.set_xlabel(f"{names[dims[0]]} [mm]")
         axis.set_ylabel(f"{names[dims[1]]} [mm]")
         if len(dims) == 3:
             axis.set_zlabel(f"{names[dims[2]]} [mm]")
-            span = np.ptp(np.vstack([base, joints, moved]) * mm, axis=0)
+            span = np.ptp(np.vstack([base, joints, moved]) * PER_MM, axis=0)
             axis.set_box_aspect(np.maximum(span, 0.2 * span.max()))
         else:
             axis.set_aspect("equal", adjustable="datalim")
@@ -519,7 +516,7 @@ def plot_harmonic_response(
             raise ValueError(f"load has {amplitudes.size} components for "
                              f"{receptance.n_inputs} FRF inputs")
         response = np.einsum("oik,i->ok", receptance.values, amplitudes)
-        factor = _MICRO
+        factor = PER_MICRO
     angular = np.array([ch.quantity in _ANGULAR for ch in receptance.outputs])
     groups = [(~angular, "translation", "µm"), (angular, "rotation", "µrad")]
     groups = [g for g in groups if np.any(g[0])]
@@ -559,41 +556,30 @@ def plot_harmonic_response(
 
 # -- milling -----------------------------------------------------------------------------------
 def plot_safe_operation_map(
-    x: ArrayLike,
-    y: ArrayLike,
+    spindle_speed_rpm: ArrayLike,
+    height: ArrayLike,
     amplitude: ArrayLike,
     limit: float,
     *,
-    x_label: str = "spindle speed",
-    x_unit: str = "rpm",
-    x_scale: float = 1.0,
-    y_label: str = "platform height Z",
-    y_unit: str = "mm",
-    y_scale: float = 1e3,
-    amplitude_label: str = "vibration amplitude",
-    amplitude_unit: str = "µm",
-    amplitude_scale: float = _MICRO,
     log: bool = False,
     ax: Axes | None = None,
     title: str | None = None,
 ) -> Figure:
-    """Vibration amplitude over two operating parameters, with the safe region marked.
+    """Vibration amplitude over spindle speed and platform height, with the safe region marked.
+
+    Shown in rpm, mm and µm.
 
     Parameters
     ----------
-    x : array_like, shape (nx,)
-        Horizontal parameter (for example spindle speed [rpm]), scaled by ``x_scale``.
-    y : array_like, shape (ny,)
-        Vertical parameter in SI (for example platform height [m]), scaled by ``y_scale``.
+    spindle_speed_rpm : array_like, shape (nx,)
+        Spindle speeds [rpm].
+    height : array_like, shape (ny,)
+        Platform heights Z [m].
     amplitude : array_like, shape (ny, nx)
-        Vibration amplitude in SI [m] (NaN where not computed).
+        Vibration amplitude [m] (NaN where not computed).
     limit : float
-        Largest acceptable amplitude, same unit as ``amplitude`` [m]; points above it are
-        hatched as unsafe and the limit is drawn as a bold contour.
-    x_label, x_unit, y_label, y_unit, amplitude_label, amplitude_unit : str
-        Axis names and display units.
-    x_scale, y_scale, amplitude_scale : float
-        Display factors.
+        Largest acceptable amplitude [m]; points above it are hatched as unsafe and the limit
+        is drawn as a bold contour.
     log : bool
         Logarithmic colour scale (for amplitudes spanning decades).
     ax : Axes, optional
@@ -608,12 +594,12 @@ def plot_safe_operation_map(
     from matplotlib.colors import LogNorm
     from matplotlib.patches import Patch
 
-    xs = np.asarray(x, dtype=float) * x_scale
-    ys = np.asarray(y, dtype=float) * y_scale
+    xs = np.asarray(spindle_speed_rpm, dtype=float)
+    ys = np.asarray(height, dtype=float) * PER_MM
     values = np.asarray(amplitude, dtype=float)
     if values.shape != (ys.size, xs.size):
         raise ValueError(f"amplitude has shape {values.shape}, expected ({ys.size}, {xs.size})")
-    shown = np.ma.masked_invalid(values * amplitude_scale)
+    shown = np.ma.masked_invalid(values * PER_MICRO)
     if ax is None:
         fig = _new_figure((8.0, 5.0))
         ax = fig.add_subplot()
@@ -624,7 +610,7 @@ def plot_safe_operation_map(
     norm = LogNorm(positive.min(), positive.max()) if use_log else None
     mesh = ax.pcolormesh(xs, ys, shown, shading="nearest", cmap="magma_r", norm=norm)
     colorbar = fig.colorbar(mesh, ax=ax)
-    colorbar.set_label(f"{amplitude_label} [{amplitude_unit}]")
+    colorbar.set_label("vibration amplitude [µm]")
     unsafe = np.where(np.isfinite(values), (values > limit).astype(float), np.nan)
     handles = []
     if min(values.shape) > 1 and np.nanmax(unsafe) > 0:
@@ -633,9 +619,9 @@ def plot_safe_operation_map(
             ax.contour(xs, ys, np.ma.masked_invalid(values), levels=[limit], colors="tab:blue",
                        linewidths=2.0)
         handles.append(Patch(facecolor="none", hatch="////", edgecolor="k",
-                             label=f"unsafe: > {limit * amplitude_scale:.3g} {amplitude_unit}"))
-    ax.set_xlabel(f"{x_label} [{x_unit}]")
-    ax.set_ylabel(f"{y_label} [{y_unit}]")
+                             label=f"unsafe: > {limit * PER_MICRO:.3g} µm"))
+    ax.set_xlabel("spindle speed [rpm]")
+    ax.set_ylabel("platform height Z [mm]")
     if handles:
         ax.legend(handles=handles, fontsize="small", loc="upper right")
     if title:
@@ -644,38 +630,28 @@ def plot_safe_operation_map(
 
 
 def plot_vibration_ranges(
-    x: ArrayLike,
+    spindle_speed_rpm: ArrayLike,
     low: ArrayLike,
     high: ArrayLike,
     *,
     names: ArrayLike | None = None,
     limit: float | None = None,
-    x_label: str = "spindle speed",
-    x_unit: str = "rpm",
-    x_scale: float = 1.0,
-    amplitude_label: str = "vibration amplitude",
-    amplitude_unit: str = "µm",
-    amplitude_scale: float = _MICRO,
     log: bool = False,
     ax: Axes | None = None,
     title: str | None = None,
 ) -> Figure:
-    """Ranges (lowest to highest over the workspace, say) of vibration amplitudes.
+    """Ranges (lowest to highest over the workspace, say) of vibration amplitudes, in µm.
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        Operating parameter, for example spindle speed [rpm] (scaled by ``x_scale``).
+    spindle_speed_rpm : array_like, shape (n,)
+        Spindle speeds [rpm].
     low, high : array_like, shape (n_series, n) or (n,)
-        Lower and upper ends of each series' range, SI [m] (scaled by ``amplitude_scale``).
+        Lower and upper ends of each series' range [m].
     names : array_like of str, shape (n_series,), optional
         Legend text per series (for example ``"u_x"``).
     limit : float, optional
         Largest acceptable amplitude [m], drawn as a horizontal line.
-    x_label, x_unit, amplitude_label, amplitude_unit : str
-        Axis names and display units.
-    x_scale, amplitude_scale : float
-        Display factors.
     log : bool
         Logarithmic amplitude axis.
     ax : Axes, optional
@@ -688,9 +664,9 @@ def plot_vibration_ranges(
     matplotlib.figure.Figure
         One shaded band per series between its ends, the ends drawn as lines.
     """
-    xs = np.asarray(x, dtype=float).ravel() * x_scale
-    lows = np.atleast_2d(np.asarray(low, dtype=float)) * amplitude_scale
-    highs = np.atleast_2d(np.asarray(high, dtype=float)) * amplitude_scale
+    xs = np.asarray(spindle_speed_rpm, dtype=float).ravel()
+    lows = np.atleast_2d(np.asarray(low, dtype=float)) * PER_MICRO
+    highs = np.atleast_2d(np.asarray(high, dtype=float)) * PER_MICRO
     if lows.shape != highs.shape or lows.shape[1] != xs.size:
         raise ValueError(f"low {lows.shape} and high {highs.shape} must both be "
                          f"(n_series, {xs.size})")
@@ -707,12 +683,12 @@ def plot_vibration_ranges(
         ax.plot(xs, lo, lw=0.8, ls=_STYLES[k % len(_STYLES)], color=line.get_color())
         ax.fill_between(xs, lo, hi, color=line.get_color(), alpha=0.18, lw=0)
     if limit is not None:
-        ax.axhline(limit * amplitude_scale, color="tab:red", lw=1.5, ls="-.",
-                   label=f"limit {limit * amplitude_scale:.3g} {amplitude_unit}")
+        ax.axhline(limit * PER_MICRO, color="tab:red", lw=1.5, ls="-.",
+                   label=f"limit {limit * PER_MICRO:.3g} µm")
     if log:
         ax.set_yscale("log")
-    ax.set_xlabel(f"{x_label} [{x_unit}]")
-    ax.set_ylabel(f"{amplitude_label} [{amplitude_unit}]")
+    ax.set_xlabel("spindle speed [rpm]")
+    ax.set_ylabel("vibration amplitude [µm]")
     ax.grid(True, alpha=0.35)
     ax.legend(fontsize="small", loc="best")
     if title:
@@ -720,84 +696,12 @@ def plot_vibration_ranges(
     return fig
 
 
-def plot_stability_lobes(
-    lobes: Any,
-    *,
-    speeds: ArrayLike | None = None,
-    operating: tuple[ArrayLike, ArrayLike] | None = None,
-    depth_unit: str = "mm",
-    depth_scale: float = 1e3,
-    ax: Axes | None = None,
-    title: str | None = None,
-) -> Figure:
-    """Chatter stability lobes: limiting axial depth against spindle speed.
-
-    Parameters
-    ----------
-    lobes : StabilityLobes
-        From :func:`hexvib.chatter.stability_lobes`, or any object with
-        ``spindle_speed_rpm`` (n_eig, n_lobes, n_freq) [rpm] and ``depth_limit``
-        (n_eig, n_freq) [m]; ``limit_at(speeds)`` is used for the envelope.
-    speeds : array_like, optional
-        Spindle speeds [rpm] at which the stability limit (lower envelope) is drawn and the
-        stable region below it shaded; also the x range of the plot.
-    operating : (array_like, array_like), optional
-        Operating points as (spindle speeds [rpm], axial depths [m]).
-    depth_unit : str
-        Display unit of the depth.
-    depth_scale : float
-        Display factor of the depth (``1e3``: mm).
-    ax : Axes, optional
-        Axes to draw into.
-    title : str, optional
-        Axes title.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    speed = np.asarray(lobes.spindle_speed_rpm, dtype=float)
-    depth = np.asarray(lobes.depth_limit, dtype=float)
-    if speed.ndim != 3 or depth.shape != (speed.shape[0], speed.shape[2]):
-        raise ValueError(f"spindle_speed_rpm {speed.shape} and depth_limit {depth.shape} do "
-                         "not match (n_eig, n_lobes, n_freq) / (n_eig, n_freq)")
-    if ax is None:
-        fig = _new_figure((8.0, 4.8))
-        ax = fig.add_subplot()
-    else:
-        fig = ax.figure
-    for e in range(speed.shape[0]):
-        for k in range(speed.shape[1]):
-            ax.plot(speed[e, k], depth[e] * depth_scale, color="0.55", lw=0.7,
-                    label="lobes" if e == 0 and k == 0 else None)
-    if speeds is not None:
-        grid = np.asarray(speeds, dtype=float)
-        envelope = np.asarray(lobes.limit_at(grid), dtype=float) * depth_scale
-        ax.plot(grid, envelope, color="tab:blue", lw=2.0, label="stability limit")
-        ax.fill_between(grid, 0.0, np.nan_to_num(envelope, nan=0.0), color="tab:green",
-                        alpha=0.15, lw=0, label="stable")
-        ax.set_xlim(grid[0], grid[-1])
-        finite = envelope[np.isfinite(envelope)]
-        if finite.size:
-            ax.set_ylim(0.0, 4.0 * float(np.min(finite)))  # a few times the absolute limit
-    if operating is not None:
-        ax.plot(np.asarray(operating[0], dtype=float),
-                np.asarray(operating[1], dtype=float) * depth_scale, "k*", ms=10, ls="none",
-                label="operating point")
-    ax.set_xlabel("spindle speed [rpm]")
-    ax.set_ylabel(f"axial depth of cut [{depth_unit}]")
-    ax.grid(True, alpha=0.35)
-    ax.legend(fontsize="small", loc="upper right")
-    if title:
-        ax.set_title(title)
-    return fig
-
 
 # -- adapters ----------------------------------------------------------------------------------
-_AXIS_DISPLAY = {"x": ("X", "mm", 1e3), "y": ("Y", "mm", 1e3), "z": ("platform height Z", "mm",
-                 1e3), "mass": ("moving mass", "kg", 1.0), "rx": ("angle about x", "deg",
-                 180 / np.pi), "ry": ("angle about y", "deg", 180 / np.pi),
-                 "rz": ("angle about z", "deg", 180 / np.pi), "pods": ("pod table", "index", 1.0)}
+_AXIS_DISPLAY = {"x": ("X", "mm", PER_MM), "y": ("Y", "mm", PER_MM),
+                 "z": ("platform height Z", "mm", PER_MM), "mass": ("moving mass", "kg", 1.0),
+                 "rx": ("angle about x", "deg", PER_DEG), "ry": ("angle about y", "deg", PER_DEG),
+                 "rz": ("angle about z", "deg", PER_DEG), "pods": ("pod table", "index", 1.0)}
 
 
 def plot_sweep(

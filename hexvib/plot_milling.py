@@ -2,7 +2,7 @@
 
 Each function builds a ``matplotlib.figure.Figure`` (no pyplot state, matplotlib imported
 inside the functions) and returns it; the data come from :mod:`hexvib.milling`,
-:mod:`hexvib.machining` and :mod:`hexvib.chatter`.
+:mod:`hexvib.spindle`, :mod:`hexvib.safemap` and :mod:`hexvib.chatter`.
 """
 
 from __future__ import annotations
@@ -16,9 +16,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hexvib.chatter import StabilityLobes
-from hexvib.machining import SafeOperationMap, SpindleSweep
 from hexvib.milling import MillingCondition, cutting_forces, force_harmonics
+from hexvib.safemap import SafeOperationMap
+from hexvib.spindle import SpindleSweep
 from modalid.report.render import RenderedFigure, active_renderer
+from modalid.units import PER_MICRO, PER_MM
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -27,7 +29,6 @@ __all__ = ["MAP_DPI", "map_figures", "one_configuration", "plot_cutting_forces",
            "plot_machining_map", "plot_spindle_sweep", "plot_stability_lobes",
            "start_sweep_figures"]
 
-_MICRO = 1e6
 _CUT_STYLES = {"roughing": ("tab:red", "--"), "finishing": ("tab:blue", "-.")}
 """Colour and line style of each operation's lines (a cut's name starts with it)."""
 _OTHER_STYLES = (("tab:purple", ":"), ("tab:brown", (0, (5, 2, 1, 2))))
@@ -67,8 +68,8 @@ def plot_cutting_forces(condition: MillingCondition, *, n_harmonics: int = 10) -
     top.legend(loc="upper right")
     bottom.legend(loc="upper right")
     top.set_title(f"{condition.operation.value}, {condition.direction.value} milling: "
-                  f"a = {condition.axial_depth * 1e3:g} mm, f_z = "
-                  f"{condition.feed_per_tooth * 1e3:g} mm, Z = {condition.n_teeth}")
+                  f"a = {condition.axial_depth * PER_MM:g} mm, f_z = "
+                  f"{condition.feed_per_tooth * PER_MM:g} mm, Z = {condition.n_teeth}")
     return fig
 
 
@@ -90,7 +91,7 @@ def plot_spindle_sweep(sweep: SpindleSweep, configuration: int = 0) -> Figure:
     axes = fig.subplots(2, 3, sharex=True)
     speeds = sweep.spindle_speed_rpm
     for d, (ax, name) in enumerate(zip(axes.ravel(), sweep.dofs, strict=True)):
-        values = sweep.amplitude[configuration, :, d] * _MICRO
+        values = sweep.amplitude[configuration, :, d] * PER_MICRO
         excited = np.any(values > 0)
         for o, label in enumerate(sweep.operations):
             colour, style = _cut_style(label, o)
@@ -111,30 +112,50 @@ def plot_spindle_sweep(sweep: SpindleSweep, configuration: int = 0) -> Figure:
 
 
 def plot_stability_lobes(lobes: StabilityLobes, spindle_speed_rpm: ArrayLike, *,
-                         axial_depths: dict[str, float] | None = None) -> Figure:
+                         axial_depths: dict[str, float] | None = None,
+                         show_lobes: bool = False,
+                         operating: tuple[ArrayLike, ArrayLike] | None = None) -> Figure:
     """Chatter stability limit (lower envelope of the lobes) against spindle speed.
+
+    Depths in mm on a logarithmic axis, speeds in rpm.
 
     Parameters
     ----------
     lobes : StabilityLobes
+        From :func:`hexvib.chatter.stability_lobes`.
     spindle_speed_rpm : array_like
-        Speeds to draw [rpm].
+        Speeds to draw [rpm]; they set the x range.
     axial_depths : dict, optional
         Cuts to mark as horizontal lines, name -> axial depth [m]; roughing and finishing
         each have their own colour and line style (:data:`_CUT_STYLES`), in the legend.
+    show_lobes : bool
+        Also draw every lobe ``k`` of every eigenvalue (thin grey lines).
+    operating : (array_like, array_like), optional
+        Operating points as (spindle speeds [rpm], axial depths [m]), drawn as stars.
     """
     speeds = np.asarray(spindle_speed_rpm, dtype=float)
     limit = lobes.limit_at(speeds)
     fig = _figure((8.0, 4.5))
     ax = fig.add_subplot()
-    ax.semilogy(speeds, np.where(np.isfinite(limit), limit, np.nan) * 1e3, color="k",
+    if show_lobes:
+        lobe_speed = np.asarray(lobes.spindle_speed_rpm, dtype=float)
+        for e in range(lobe_speed.shape[0]):
+            for k in range(lobe_speed.shape[1]):
+                ax.plot(lobe_speed[e, k], lobes.depth_limit[e] * PER_MM, color="0.55", lw=0.7,
+                        label="lobes" if e == 0 and k == 0 else None)
+        ax.set_xlim(speeds[0], speeds[-1])
+    ax.semilogy(speeds, np.where(np.isfinite(limit), limit, np.nan) * PER_MM, color="k",
                 linewidth=0.8, label="stability limit")
-    ax.axhline(lobes.critical_depth * 1e3, color="grey", linestyle=":",
-               label=f"absolute limit {lobes.critical_depth * 1e3:.3g} mm")
+    ax.axhline(lobes.critical_depth * PER_MM, color="grey", linestyle=":",
+               label=f"absolute limit {lobes.critical_depth * PER_MM:.3g} mm")
     for k, (name, depth) in enumerate((axial_depths or {}).items()):
         colour, style = _CUT_STYLES.get(name, _OTHER_STYLES[k % len(_OTHER_STYLES)])
-        ax.axhline(depth * 1e3, color=colour, linestyle=style, linewidth=1.4,
-                   label=f"{name}: a = {depth * 1e3:g} mm")
+        ax.axhline(depth * PER_MM, color=colour, linestyle=style, linewidth=1.4,
+                   label=f"{name}: a = {depth * PER_MM:g} mm")
+    if operating is not None:
+        ax.plot(np.asarray(operating[0], dtype=float),
+                np.asarray(operating[1], dtype=float) * PER_MM, "k*", ms=10, ls="none",
+                label="operating point")
     ax.set_xlabel("spindle speed [rpm]")
     ax.set_ylabel("axial depth [mm]")
     ax.legend(fontsize="small")
@@ -183,8 +204,7 @@ def one_configuration(sweep: SpindleSweep, configuration: int,
                    mean=sweep.mean[[configuration]][:, kept],
                    n_teeth=tuple(sweep.n_teeth[o] for o in kept),
                    force_harmonics=tuple(sweep.force_harmonics[o] for o in kept),
-                   natural_frequencies=sweep.natural_frequencies[[configuration]],
-                   damping_ratios=sweep.damping_ratios[[configuration]])
+                   f_d=sweep.f_d[[configuration]], zeta=sweep.zeta[[configuration]])
 
 
 def _lobes_figure(lobes: StabilityLobes, speeds: NDArray[np.float64],

@@ -17,10 +17,10 @@ and computes everything the platform report shows, with no plotting and no file 
    Table 4 analogue, both on the paper's 1 Hz grid (how the paper's values behave) and with
    the resolved peaks. A DOF the load does not excite (its amplitude below 1e-10 of the
    largest, round-off) is given amplitude 0 and no peak frequency.
-4. **Milling** (:mod:`hexvib.machining`): the four cuts over 200-20000 rpm (plus every
-   resonance speed), the resonance table (Table 5 analogue), vibration ranges (Table 6
-   analogue), chatter limits at the tool point and the safe-operation map for an amplitude
-   limit.
+4. **Milling** (:mod:`hexvib.spindle`, :mod:`hexvib.resonances`, :mod:`hexvib.safemap`): the
+   four cuts over 200-20000 rpm (plus every resonance speed), the resonance table (Table 5
+   analogue), vibration ranges (Table 6 analogue), chatter limits at the tool point and the
+   safe-operation map for an amplitude limit.
 5. **Comparison** with the paper's Tables 3-6 (:data:`PAPER_TABLES`, copied from the paper
    into ``hexvib/data/paper_tables.csv`` with a source column): paper value, ours, deviation.
 
@@ -63,34 +63,27 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hexvib.chatter import StabilityLobes
+from hexvib.configurations import PAPER_CONFIGURATIONS, PAPER_OPERATIONS, TableConfiguration
 from hexvib.damping import DampingModel
 from hexvib.damping_compare import DampingComparison, compare_damping
+from hexvib.dynamics import PlatformDynamics
 from hexvib.errors import HexvibError
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import MassForm, PlatformInertia
 from hexvib.kinematics import pod_kinematics
-from hexvib.machining import (
-    PAPER_CONFIGURATIONS,
-    PAPER_OPERATIONS,
-    PlatformDynamics,
-    ResonanceTable,
-    SafeOperationMap,
-    SpindleSweep,
-    TableConfiguration,
-    chatter_limits,
-    resonance_table,
-    safe_operation_map,
-    sweep_spindle_speed,
-)
 from hexvib.milling import MillingCondition, paper_condition
 from hexvib.modal import ModalResult, modal_analysis
 from hexvib.model import DOFS, PlatformModel
 from hexvib.pose import Pose
+from hexvib.resonances import ResonanceTable, resonance_table
 from hexvib.response import harmonic_response, load_matrix
+from hexvib.safemap import SafeOperationMap, chatter_limits, safe_operation_map
+from hexvib.spindle import SpindleSweep, sweep_spindle_speed
 from hexvib.sweep import FrequencyMap, sweep_workspace
 from hexvib.uncertainty import frequency_uncertainty
 from modalid.frf import FRF
 from modalid.podtable import PodTable
+from modalid.units import PER_MM
 
 __all__ = [
     "COVERAGE_STATUS",
@@ -223,9 +216,9 @@ class PoseCoverage:
 
     def describe(self, pods: PodTable) -> str:
         """One line for reports and logs: what, where, which pod lengths, and what to do."""
-        low, high = float(self.pod_lengths.min()) * 1e3, float(self.pod_lengths.max()) * 1e3
+        low, high = float(self.pod_lengths.min()) * PER_MM, float(self.pod_lengths.max()) * PER_MM
         lengths = f"{low:.2f}" if f"{low:.2f}" == f"{high:.2f}" else f"{low:.2f}-{high:.2f}"
-        text = (f"{self.name}: Z {self.height * 1e3:.0f} mm, pod lengths {lengths} mm, "
+        text = (f"{self.name}: Z {self.height * PER_MM:.0f} mm, pod lengths {lengths} mm, "
                 f"tested range {pods.range_text}: {self.status}")
         if self.status == "outside the tested pod range":
             text += (", not computed (pass --constant-pods to use the one-row table at every "
@@ -470,7 +463,7 @@ class HarmonicStudy:
         (:func:`hexvib.response.harmonic_response`), on the resolved grid.
     response : ndarray of complex, shape (6, n_freq)
         DOF amplitudes for the case's load on ``frf.freq`` [m, rad].
-    natural_frequencies : ndarray, shape (6,)
+    f_d : ndarray, shape (6,)
         Damped natural frequencies at the case's pose [Hz].
     static : ndarray, shape (6,)
         Static deflection ``K_V^-1 F_V`` under the case's load at its pose [m, rad].
@@ -487,7 +480,7 @@ class HarmonicStudy:
     case: HarmonicCase
     frf: FRF
     response: NDArray[np.complex128]
-    natural_frequencies: NDArray[np.float64]
+    f_d: NDArray[np.float64]
     static: NDArray[np.float64]
     configurations: tuple[str, ...]
     peak_grid: NDArray[np.float64]
@@ -734,9 +727,9 @@ def _harmonic(settings: StudySettings, geometry: HexapodGeometry, pods: PodTable
         extrapolate=settings.extrapolate, damping=settings.damping,
         loss_factor=settings.loss_factor)
     pose = PlatformDynamics.from_model(model)
-    f_r = pose.natural_frequencies
+    f_r = pose.f_d
     uniform = case.uniform_grid
-    grid = _resolved_grid(uniform, f_r, pose.damping_ratios, case)
+    grid = _resolved_grid(uniform, f_r, pose.zeta, case)
     frf = harmonic_response(model, grid, point_p=case.point)
     response = np.einsum("oik,i->ok", frf.values, case.load)
     response[np.abs(response) < _ROUND_OFF * np.abs(response).max()] = 0.0
@@ -745,7 +738,7 @@ def _harmonic(settings: StudySettings, geometry: HexapodGeometry, pods: PodTable
     for dyn in dynamics:
         load_v = load_matrix(dyn.model.rotation, case.point) @ case.load
         on_grid = np.abs(dyn.modes.response(uniform, load_v))
-        fine = _resolved_grid(uniform, dyn.natural_frequencies, dyn.damping_ratios, case)
+        fine = _resolved_grid(uniform, dyn.f_d, dyn.zeta, case)
         resolved = np.abs(dyn.modes.response(fine, load_v))
         unexcited = resolved.max(axis=1) < _ROUND_OFF * resolved.max()
         peak_grid.append(np.where(unexcited, 0.0, on_grid.max(axis=1)))
@@ -754,7 +747,7 @@ def _harmonic(settings: StudySettings, geometry: HexapodGeometry, pods: PodTable
     static = np.linalg.solve(model.stiffness, load_matrix(model.rotation, case.point)
                              @ case.load)
     return HarmonicStudy(
-        case=case, frf=frf, response=_frozen(response), natural_frequencies=_frozen(f_r),
+        case=case, frf=frf, response=_frozen(response), f_d=_frozen(f_r),
         static=_frozen(static), configurations=tuple(d.label for d in dynamics),
         peak_grid=_frozen(np.array(peak_grid)), peak=_frozen(np.array(peak)),
         peak_frequency=_frozen(np.array(peak_freq)))

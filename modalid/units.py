@@ -13,16 +13,28 @@ write: ``(m/s²)/N``, ``m/s^2/N``, ``(1/N)*(m/s²)``,
 ``g/N``, ``m/N``, and ``(m/s²)(N)`` (two groups side by side: output, then input, as
 SignalCalc-style exports label them). A label that cannot be read is a
 :class:`~modalid.errors.UnitError` that names it.
+Named conversions for input and display, used by both packages: a value given in a unit times
+the constant of that unit is SI (``z_mm * MM`` [m], ``angle_deg * DEG`` [rad]); an SI value
+times ``PER_<unit>`` is in that unit for display (``length * PER_MM`` [mm],
+``amplitude * PER_MICRO`` [µm]). Each pair is two exact decimal constants rather than one
+constant and its reciprocal, so ``x * PER_MM`` and ``x / MM`` are not mixed for one job.
 """
 
 from __future__ import annotations
 
+import math
 import re
 from enum import StrEnum
 
 from modalid.errors import UnitError
 
 __all__ = [
+    "DEG",
+    "MICRO",
+    "MM",
+    "PER_DEG",
+    "PER_MICRO",
+    "PER_MM",
     "Quantity",
     "parse_frf_unit",
     "parse_unit",
@@ -30,6 +42,19 @@ __all__ = [
 ]
 
 STANDARD_GRAVITY = 9.80665  # [m/s^2]
+
+MM = 1e-3
+"""One millimetre [m]."""
+PER_MM = 1e3
+"""Millimetres per metre (display of lengths in mm)."""
+MICRO = 1e-6
+"""One micrometre [m] (or microradian [rad])."""
+PER_MICRO = 1e6
+"""Micrometres per metre (display of small amplitudes in µm, µrad)."""
+DEG = math.pi / 180.0
+"""One degree [rad]."""
+PER_DEG = 180.0 / math.pi
+"""Degrees per radian."""
 
 
 class Quantity(StrEnum):

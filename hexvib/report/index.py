@@ -24,13 +24,14 @@ from typing import Any, Literal
 import numpy as np
 
 from hexvib.modal import ModeLabel
-from hexvib.report.figures import _distinct_cuts
-from hexvib.report.tables import _MICRO, _bands
+from hexvib.report.figures import distinct_cuts
 from hexvib.report.write import REPORT_NAME
+from hexvib.safemap import speed_bands
 from hexvib.study import PlatformStudy
 from modalid.campaign import CampaignResult
 from modalid.io.results import package_versions, pod_table_to_dict
 from modalid.report.html import HtmlReport, report_date
+from modalid.units import PER_MICRO, PER_MM
 
 __all__ = ["FAMILIES", "IDENTIFICATION_PAGE", "INDEX_NAME", "PLATFORM_PAGE", "common_safe_bands",
            "key_frequencies", "subreport_nav", "write_index"]
@@ -136,8 +137,8 @@ def common_safe_bands(study: PlatformStudy) -> list[dict[str, Any]]:
     speeds = safe.sweep.spindle_speed_rpm
     share = safe.safe_fraction(include_chatter=False)
     rows = []
-    for o in _distinct_cuts(study):
-        bands = _bands(safe.forced_safe[:, o].all(axis=0), speeds)
+    for o in distinct_cuts(study):
+        bands = speed_bands(safe.forced_safe[:, o].all(axis=0), speeds)
         top = bands[-1][0] if bands and bands[-1][1] == speeds[-1] else None
         rows.append({"operation": study.milling.operations[o],
                      "share_min": float(share[:, o].min()),
@@ -180,7 +181,7 @@ def _results(report: HtmlReport, result: CampaignResult, study: PlatformStudy | 
                      "c_t": "C_T"},
             units={"pod_length": "mm", "f_n": "Hz", "zeta": "1", "k_t": "MN/m",
                    "c_t": "N s/m"},
-            scale={"pod_length": 1e3, "k_t": 1e-6}, formats={"pod_length": ".2f"},
+            scale={"pod_length": PER_MM, "k_t": 1e-6}, formats={"pod_length": ".2f"},
             uncertainty=std,
             row_keys=[f"pod_table.{i}" for i in range(len(rows))],
             caption="Pod table (± one standard deviation) from the pod tests; the platform "
@@ -222,7 +223,7 @@ def _results(report: HtmlReport, result: CampaignResult, study: PlatformStudy | 
         scale={"share_min": 100.0, "share_max": 100.0},
         formats={"share_min": ".1f", "share_max": ".1f", "safe_above": _rpm},
         caption="Spindle speeds at which every translation amplitude stays within "
-                f"{study.milling.safe_map.limit * _MICRO:g} µm (forced vibration) in every "
+                f"{study.milling.safe_map.limit * PER_MICRO:g} µm (forced vibration) in every "
                 "configuration; per configuration and with the chatter limit: platform report")
 
 

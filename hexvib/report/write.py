@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -11,31 +12,29 @@ import numpy as np
 
 from hexvib.report.figures import (
     FIGURE_DPI,
-    _distinct_cuts,
+    distinct_cuts,
     most_affected_configuration,
     platform_figures,
     sketched_configurations,
 )
 from hexvib.report.tables import (
-    _LABELS,
-    _MICRO,
-    _MM,
+    MODE_LABELS,
     TABLES,
     UFF_NAME,
-    _Table,
+    Table,
     platform_tables,
 )
 from hexvib.report.text import (
-    _largest_deviation,
-    _pct,
-    _rpm_range,
-    _safe_text,
-    _settings_text,
-    _span,
-    _table3_text,
-    _table4_text,
-    _table5_text,
-    _table6_text,
+    largest_deviation,
+    pct,
+    rpm_range,
+    safe_text,
+    settings_text,
+    span,
+    table3_text,
+    table4_text,
+    table5_text,
+    table6_text,
 )
 from hexvib.study import PlatformStudy
 from modalid.errors import OutputPathError
@@ -43,6 +42,7 @@ from modalid.io.atomic import atomic_write_text
 from modalid.io.uff import write_uff_frf
 from modalid.report.html import HtmlReport, report_date
 from modalid.report.render import RenderedFigure
+from modalid.units import PER_MICRO, PER_MM
 
 REPORT_NAME = "platform_report.html"
 _DPI = FIGURE_DPI
@@ -67,26 +67,33 @@ def _data(report: HtmlReport, written: Sequence[str], *names: str) -> None:
                        if file in written])
 
 
-def _columns(table: _Table, names: Sequence[str]) -> list[str]:
+def _columns(table: Table, names: Sequence[str]) -> list[str]:
     return [n for n in names if n in table.units]
 
 
-def _show(report: HtmlReport, table: _Table, columns: Sequence[str], *,
-          rows: Sequence[Mapping[str, Any]] | None = None, headers: Mapping[str, str] = {},
-          units: Mapping[str, str] = {}, formats: Mapping[str, Any] = {},
-          scale: Mapping[str, float] = {}, caption: str, id: str | None = None) -> None:
+def _show(report: HtmlReport, table: Table, columns: Sequence[str], *,
+          rows: Sequence[Mapping[str, Any]] | None = None,
+          overrides: Mapping[str, Mapping[str, Any]] | None = None, caption: str,
+          id: str | None = None) -> None:
+    """Show ``columns`` of ``table`` as its column specifications say (``overrides``: a few
+    :class:`~hexvib.report.tables.Column` fields replaced per column)."""
     chosen = list(table.rows if rows is None else rows)
+    headers: dict[str, str] = {}
+    units: dict[str, str] = {}
+    formats: dict[str, Any] = {}
+    scale: dict[str, float] = {}
+    for name in columns:
+        spec = replace(table.column[name], **(overrides or {}).get(name, {}))
+        for target, value in ((headers, spec.header), (units, spec.display_unit),
+                              (formats, spec.format), (scale, spec.scale)):
+            if value is not None:
+                target[name] = value
+    report.table(chosen, columns=list(columns), headers=headers, units=units,
+                 formats=formats, scale=scale, row_keys=[r["key"] for r in chosen],
+                 key_prefix=table.name, caption=caption, id=id)
 
-    def shown(mapping: Mapping[str, Any]) -> dict[str, Any]:
-        return {k: v for k, v in mapping.items() if k in columns}
 
-    report.table(chosen, columns=list(columns), headers=shown(headers), units=shown(units),
-                 formats=shown(formats), scale=shown(scale),
-                 row_keys=[r["key"] for r in chosen], key_prefix=table.name, caption=caption,
-                 id=id)
-
-
-def _comparison_section(report: HtmlReport, table: _Table, number: int, *, unit: str | None,
+def _comparison_section(report: HtmlReport, table: Table, number: int, *, unit: str | None,
                         percent: bool, caption: str) -> None:
     rows = [r for r in table.rows if r["table"] == number]
     columns = ["case", "quantity", "statistic", "basis", "paper", "paper_fem", "ours",
@@ -97,43 +104,24 @@ def _comparison_section(report: HtmlReport, table: _Table, number: int, *, unit:
         columns.remove("statistic")
     if len({r["case"] for r in rows}) == 1:
         columns.remove("case")
-    shown_unit: dict[str, str] = {} if unit is None else {
-        c: unit for c in ("paper", "paper_fem", "ours") if c in columns}
+    # the paper's tables differ in unit and precision: the values' display is per table
     number_format = {3: ".1f", 5: ".4g"}.get(number, ".3e")
-    formats: dict[str, Any] = {c: number_format for c in ("paper", "paper_fem", "ours")
-                               if c in columns}
-    if percent:
-        formats["deviation"] = lambda v: f"{v * 100:+.1f} %"
-    else:
-        formats["ratio"] = ".3g"
-    _show(report, table, columns, rows=rows,
-          headers={"paper": "paper", "paper_fem": "paper FEM", "ours": "ours",
-                   "deviation": "deviation", "ratio": "ours / paper", "basis": "ours is",
-                   "quantity": "paper row" if number == 3 else "DOF"},
-          units=shown_unit, formats=formats, caption=caption, id=f"table{number}-comparison")
+    overrides: dict[str, dict[str, Any]] = {
+        c: {"display_unit": unit, "format": number_format} for c in ("paper", "paper_fem", "ours")}
+    overrides["quantity"] = {"header": "paper row" if number == 3 else "DOF"}
+    _show(report, table, columns, rows=rows, overrides=overrides, caption=caption,
+          id=f"table{number}-comparison")
 
 
-def _build(study: PlatformStudy, tables: Mapping[str, _Table],
-           files: Sequence[tuple[str, str, str]], provenance: Mapping[str, Any],
-           figures: Mapping[str, RenderedFigure], nav: Sequence[tuple[str, str]] = ()
-           ) -> HtmlReport:
+def _summary_section(report: HtmlReport, study: PlatformStudy,
+                     tables: Mapping[str, Table]) -> None:
+    """The summary: what the report holds and its key results."""
     milling = study.milling
-    natural = tables["natural_frequencies"]
-    comparison = tables["comparison"]
     harmonic = study.harmonic
     t3 = {(r.case, r.quantity): r for r in study.comparison_of(3)}
     section4 = None if harmonic is None else next(
         (c for c in study.configurations if np.allclose(c.pose.position, harmonic.case.position)
          and np.isclose(c.mass, harmonic.case.mass)), None)
-
-    report = HtmlReport("Hexapod table: platform vibration report",
-                        subtitle=f"{len(study.configurations)} configurations, "
-                        f"{0 if milling is None else len(milling.operations)} cuts, pod table "
-                        "with "
-                        f"{study.pods.n_rows} tested lengths "
-                        f"({study.pods.pod_length.min() * _MM:.1f}–"
-                        f"{study.pods.pod_length.max() * _MM:.1f} mm)", nav=nav)
-    written = [name for name, _, _ in files]
     report.section("Summary", id="summary")
     report.paragraph(
         "The moving platform is a rigid body on six pods, each a spring-damper with K_T(L) and "
@@ -156,38 +144,39 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
         flags.append(("ok" if abs(lateral / row.paper - 1) < 0.02 else "warning",
                       f"Section 4 case: lateral resonance at {lateral:.2f} Hz (paper Table 3 "
                       f"{row.paper:g} Hz analytical, {row.paper_fem:g} Hz FEM)."))
-    lateral_dev = _largest_deviation(study.comparison_of(3), ("along x", "along y"))
+    lateral_dev = largest_deviation(study.comparison_of(3), ("along x", "along y"))
     flags.append(("ok" if abs(lateral_dev) <= 0.02 else "warning",
-                  f"Paper Table 3, lateral modes: largest deviation {_pct(lateral_dev)} "
+                  f"Paper Table 3, lateral modes: largest deviation {pct(lateral_dev)} "
                   "(inertia-free check, 2 % expected with the paper's pods)."))
     safe_rows = tables["safe_map"].rows if milling is not None else ()
     if milling is not None and safe_rows:
         share = [r["safe_fraction_forced"] for r in safe_rows]
-        flags.append(("info", f"Forced vibration within {milling.safe_map.limit * _MICRO:g} µm "
-                      f"over {_span([s * 100 for s in share], '.0f')} % of "
-                      f"{_rpm_range(study)}, depending on configuration and cut."))
+        flags.append(("info", f"Forced vibration within {milling.safe_map.limit * PER_MICRO:g} µm "
+                      f"over {span([s * 100 for s in share], '.0f')} % of "
+                      f"{rpm_range(study)}, depending on configuration and cut."))
     critical = None if milling is None else milling.critical_depth
     if milling is not None and critical is not None:
         shallowest = min(c.axial_depth for c in milling.conditions)
         if float(critical.max()) < shallowest:
             flags.append(("warning", "Chatter: the absolute stable depth at the tool point "
-                          f"({_span(list(critical.ravel() * _MM), '.3g')} mm) is below every "
-                          f"cut's depth (from {shallowest * _MM:g} mm): stable only in the "
+                          f"({span(list(critical.ravel() * PER_MM), '.3g')} mm) is below every "
+                          f"cut's depth (from {shallowest * PER_MM:g} mm): stable only in the "
                           "lobe pockets."))
     report.flags(flags, caption="Key results")
 
+
+def _modes_sections(report: HtmlReport, study: PlatformStudy, tables: Mapping[str, Table],
+                    written: Sequence[str],
+                    figures: Mapping[str, RenderedFigure]) -> None:
+    """Pod table, natural frequencies, Table 3, frequency maps and mode shapes."""
+    natural = tables["natural_frequencies"]
+    comparison = tables["comparison"]
     report.section("Pod table", id="pods")
     _data(report, written, "pods")
     report.paragraph("Equivalent pod stiffness K_T and damping C_T at the tested pod lengths; "
                      f"between them the table interpolates ({study.pods.interpolation}).")
     _show(report, tables["pods"], _columns(tables["pods"], [
-        "label", "pod_length", "f_n", "zeta", "k_t", "c_t"]),
-        headers={"label": "pod test", "pod_length": "pod length", "f_n": "f_n",
-                 "zeta": "ζ", "k_t": "K_T", "c_t": "C_T"},
-        units={"pod_length": "mm", "f_n": "Hz", "k_t": "MN/m", "c_t": "N s/m"},
-        scale={"pod_length": _MM, "k_t": 1e-6},
-        formats={"pod_length": ".2f", "f_n": ".1f", "zeta": ".4f", "k_t": ".1f", "c_t": ".4g"},
-        caption="Pod table")
+        "label", "pod_length", "f_n", "zeta", "k_t", "c_t"]), caption="Pod table")
     report.figure(figures["pods"], "K_T(L) and C_T(L) with the interpolation "
                   "used for every pod length", dpi=_DPI)
 
@@ -197,28 +186,18 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
                      "configurations, labelled by the DOF holding most of the mode's kinetic "
                      "energy (x, y, z translation; tilt about x, y; torsion about z), with the "
                      "modal damping ratio from the pods' C_T.")
-    labels = [f"f_{label}" for label in _LABELS]
+    labels = [f"f_{label}" for label in MODE_LABELS]
     _show(report, natural, ["configuration", "description", *labels, "zeta_x", "zeta_z"],
-          headers={f"f_{label}": label for label in _LABELS} | {
-              "zeta_x": "ζ x", "zeta_z": "ζ z"},
-          units={c: "Hz" for c in labels} | {"zeta_x": "%", "zeta_z": "%"},
-          formats={c: ".1f" for c in labels} | {"zeta_x": ".3f", "zeta_z": ".3f"},
-          scale={"zeta_x": 100.0, "zeta_z": 100.0}, caption="Natural frequencies by mode")
+          caption="Natural frequencies by mode")
     report.section("Comparison with paper Table 3", id="table3", level=3)
     _data(report, written, "comparison")
-    report.paragraph(_table3_text(study))
+    report.paragraph(table3_text(study))
     _comparison_section(report, comparison, 3, unit="Hz", percent=True,
                         caption="Paper Table 3 (natural frequencies) against ours")
     report.section("All modes", id="all-modes", level=3)
     modes = tables["modes"]
     _show(report, modes, ["configuration", "mode", "label", "f_n", "zeta",
                           "zeta_state_space", "energy_share"],
-          headers={"zeta": "ζ (modal)", "zeta_state_space": "ζ (state space)",
-                   "energy_share": "energy share"},
-          units={"f_n": "Hz", "zeta": "%", "zeta_state_space": "%", "energy_share": "%"},
-          formats={"f_n": ".2f", "zeta": ".3f", "zeta_state_space": ".3f",
-                   "energy_share": ".1f"},
-          scale={"zeta": 100.0, "zeta_state_space": 100.0, "energy_share": 100.0},
           caption="Every mode; mode shapes in modes.csv / modes.json")
 
     report.section("Frequency maps over pose and payload", id="maps")
@@ -252,114 +231,128 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
                           f"{study.configurations[index].number} "
                           f"({study.configurations[index].label})", dpi=_DPI)
 
-    if harmonic is not None:
-        lateral = harmonic.resonance_of("u_x")
-        case = harmonic.case
-        report.section("Harmonic response (paper Section 4)", id="harmonic")
-        _data(report, written, "harmonic_peaks", "harmonic_response", UFF_NAME)
-        report.paragraph(
-            f"F = {list(case.force)} N and M = {list(case.moment)} N m at the {{P}} origin, pose "
-            f"Z = {case.position[2] * _MM:g} mm, {case.mass:g} kg, {case.f_min:g}–{case.f_max:g} "
-            f"Hz on a {case.f_step:g} Hz grid plus {case.resonance_points} points across every "
-            f"mode's half-power band. The lateral resonance is at {lateral:.2f} Hz. The FRFs "
-            f"(6 DOFs × 6 load components) are in {UFF_NAME} (UFF 58).")
-        report.figure(figures["harmonic"], "Amplitude of the platform DOFs, Section 4 case",
-                      dpi=_DPI)
-        peaks = tables["harmonic_peaks"]
-        _show(report, peaks, ["configuration", "height", "mass", "grid_peak_u_x", "peak_u_x",
-                              "peak_frequency_u_x", "grid_peak_u_z", "peak_u_z",
-                              "peak_frequency_u_z"],
-              headers={"grid_peak_u_x": "u_x, 1 Hz grid", "peak_u_x": "u_x, resolved",
-                       "peak_frequency_u_x": "at", "grid_peak_u_z": "u_z, 1 Hz grid",
-                       "peak_u_z": "u_z, resolved", "peak_frequency_u_z": "at"},
-              units={"height": "mm", "mass": "kg", "grid_peak_u_x": "mm", "peak_u_x": "mm",
-                     "peak_frequency_u_x": "Hz", "grid_peak_u_z": "mm", "peak_u_z": "mm",
-                     "peak_frequency_u_z": "Hz"},
-              scale={"height": _MM, "grid_peak_u_x": _MM, "peak_u_x": _MM, "grid_peak_u_z": _MM,
-                     "peak_u_z": _MM},
-              formats={"height": ".0f", "mass": ".1f", "peak_frequency_u_x": ".2f",
-                       "peak_frequency_u_z": ".2f", "grid_peak_u_x": ".4g", "peak_u_x": ".4g",
-                       "grid_peak_u_z": ".4g", "peak_u_z": ".4g"},
-              caption="Largest amplitude under the Section 4 load at every configuration")
-        report.section("Comparison with paper Table 4", id="table4", level=3)
-        _data(report, written, "comparison")
-        report.paragraph(_table4_text(study))
-        _comparison_section(report, comparison, 4, unit=None, percent=False,
-                            caption="Paper Table 4 (read in m and rad) against ours, 1 Hz grid")
 
-    if milling is not None:
-        report.section("Milling: vibration ranges", id="milling")
-        _data(report, written, "vibration_ranges", "resonances", "resonance_ranges")
-        cut = milling.conditions[0]
-        report.paragraph(
-            "Steady-state platform vibration under the paper's cuts (Ti6Al4V, "
-            f"{cut.n_teeth}-flute {cut.diameter * _MM:g} mm end mill; roughing a = 4 mm, "
-            "f_z = 0.15 mm; finishing a = 1 mm, f_z = 0.10 mm; a_e = 20 mm), summed over the "
-            "harmonics of the "
-            f"tooth-passing frequency, over {milling.sweep.spindle_speed_rpm.size} spindle speeds "
-            f"in {_rpm_range(study)} including every resonance speed. Amplitude is half the "
-            "peak-to-peak range over a tooth period.")
-        report.figure(figures["ranges"], "Translation amplitude against spindle speed: band "
-                      "from the least to the most affected configuration, with the amplitude "
-                      "limit", dpi=_DPI)
-        worst = most_affected_configuration(study)
-        report.figure(figures["sweep"], "All six DOFs against spindle speed for the "
-                      f"most affected configuration ({study.configurations[worst].label})",
-                      dpi=_DPI)
-        report.section("Comparison with paper Table 5", id="table5", level=3)
-        _data(report, written, "resonance_ranges", "comparison")
-        report.paragraph(_table5_text(study))
-        _comparison_section(report, comparison, 5, unit="Hz", percent=False,
-                            caption="Paper Table 5 (resonance frequencies) against ours")
-        report.section("Comparison with paper Table 6", id="table6", level=3)
-        _data(report, written, "vibration_ranges", "comparison")
-        report.paragraph(_table6_text(study))
-        _comparison_section(report, comparison, 6, unit=None, percent=False,
-                            caption="Paper Table 6 (vibration ranges, m and rad) against ours")
+def _harmonic_section(report: HtmlReport, study: PlatformStudy, tables: Mapping[str, Table],
+                      written: Sequence[str],
+                      figures: Mapping[str, RenderedFigure]) -> None:
+    """The Section 4 harmonic response and Table 4."""
+    harmonic = study.harmonic
+    assert harmonic is not None  # called only when the study has it
+    comparison = tables["comparison"]
+    lateral = harmonic.resonance_of("u_x")
+    case = harmonic.case
+    report.section("Harmonic response (paper Section 4)", id="harmonic")
+    _data(report, written, "harmonic_peaks", "harmonic_response", UFF_NAME)
+    report.paragraph(
+        f"F = {list(case.force)} N and M = {list(case.moment)} N m at the {{P}} origin, pose "
+        f"Z = {case.position[2] * PER_MM:g} mm, {case.mass:g} kg, "
+        f"{case.f_min:g}–{case.f_max:g} Hz on a {case.f_step:g} Hz grid plus "
+        f"{case.resonance_points} points across every mode's half-power band. The lateral "
+        f"resonance is at {lateral:.2f} Hz. The FRFs "
+        f"(6 DOFs × 6 load components) are in {UFF_NAME} (UFF 58).")
+    report.figure(figures["harmonic"], "Amplitude of the platform DOFs, Section 4 case",
+                  dpi=_DPI)
+    peaks = tables["harmonic_peaks"]
+    _show(report, peaks, ["configuration", "height", "mass", "grid_peak_u_x", "peak_u_x",
+                          "peak_frequency_u_x", "grid_peak_u_z", "peak_u_z",
+                          "peak_frequency_u_z"],
+          caption="Largest amplitude under the Section 4 load at every configuration")
+    report.section("Comparison with paper Table 4", id="table4", level=3)
+    _data(report, written, "comparison")
+    report.paragraph(table4_text(study))
+    _comparison_section(report, comparison, 4, unit=None, percent=False,
+                        caption="Paper Table 4 (read in m and rad) against ours, 1 Hz grid")
 
-        report.section("Safe-operation map", id="safe-map")
-        _data(report, written, "safe_map", "safe_bands")
-        report.paragraph(_safe_text(study, safe_rows))
-        report.figure(figures["safe"], "Spindle speeds at which every translation amplitude "
-                      "stays within the limit (forced vibration), per configuration", dpi=_DPI)
-        safe_table = tables["safe_map"]
-        distinct = {milling.operations[o] for o in _distinct_cuts(study)}
-        shown_rows = [r for r in safe_table.rows if r["operation"] in distinct]
-        _show(report, safe_table, ["configuration", "operation", "safe_fraction_forced",
-                                   "safe_fraction", "n_bands_forced", "safe_above"],
-              rows=shown_rows,
-              headers={"safe_fraction_forced": "safe, forced vibration",
-                       "safe_fraction": "safe, with chatter", "n_bands_forced": "safe bands",
-                       "safe_above": "safe above"},
-              units={"safe_fraction_forced": "%", "safe_fraction": "%", "safe_above": "rpm"},
-              scale={"safe_fraction_forced": 100.0, "safe_fraction": 100.0},
-              formats={"safe_fraction_forced": ".1f", "safe_fraction": ".1f",
-                       "safe_above": ".0f"},
-              caption="Share of the spindle-speed range that is safe (every cut and the bands: "
-              "safe_map.csv, safe_bands.csv)")
 
-        if milling.lobes is not None:
-            report.section("Chatter stability", id="chatter")
-            _data(report, written, "chatter")
-            report.paragraph("Regenerative chatter at the tool point from the platform's "
-                             "tool-point receptance (zero-order method of Altintas and Budak, "
-                             "rigid tool), for the stiffest and the softest configuration; "
-                             "dashed: the cuts' axial depths.")
-            for index in sketch:
-                report.figure(figures[f"lobes-{index}"], "Stability limit against spindle "
-                              f"speed, configuration {study.configurations[index].number}",
-                              dpi=_DPI)
-            chatter = tables["chatter"]
-            _show(report, chatter, ["configuration", "operation", "axial_depth", "critical_depth",
-                                    "stable_fraction"],
-                  rows=[r for r in chatter.rows if r["operation"] in distinct],
-                  headers={"axial_depth": "cut depth", "critical_depth": "absolute stable depth",
-                           "stable_fraction": "stable share"},
-                  units={"axial_depth": "mm", "critical_depth": "mm", "stable_fraction": "%"},
-                  scale={"axial_depth": _MM, "critical_depth": _MM, "stable_fraction": 100.0},
-                  formats={"axial_depth": ".3g", "critical_depth": ".3g",
-                           "stable_fraction": ".1f"},
-                  caption="Chatter limits at the tool point")
+def _milling_sections(report: HtmlReport, study: PlatformStudy, tables: Mapping[str, Table],
+                      written: Sequence[str],
+                      figures: Mapping[str, RenderedFigure]) -> None:
+    """Milling vibration, Tables 5 and 6, the safe-operation map and chatter."""
+    milling = study.milling
+    assert milling is not None  # called only when the study has it
+    comparison = tables["comparison"]
+    safe_rows = tables["safe_map"].rows
+    sketch = sketched_configurations(study)
+    report.section("Milling: vibration ranges", id="milling")
+    _data(report, written, "vibration_ranges", "resonances", "resonance_ranges")
+    cut = milling.conditions[0]
+    report.paragraph(
+        "Steady-state platform vibration under the paper's cuts (Ti6Al4V, "
+        f"{cut.n_teeth}-flute {cut.diameter * PER_MM:g} mm end mill; roughing a = 4 mm, "
+        "f_z = 0.15 mm; finishing a = 1 mm, f_z = 0.10 mm; a_e = 20 mm), summed over the "
+        "harmonics of the "
+        f"tooth-passing frequency, over {milling.sweep.spindle_speed_rpm.size} spindle speeds "
+        f"in {rpm_range(study)} including every resonance speed. Amplitude is half the "
+        "peak-to-peak range over a tooth period.")
+    report.figure(figures["ranges"], "Translation amplitude against spindle speed: band "
+                  "from the least to the most affected configuration, with the amplitude "
+                  "limit", dpi=_DPI)
+    worst = most_affected_configuration(study)
+    report.figure(figures["sweep"], "All six DOFs against spindle speed for the "
+                  f"most affected configuration ({study.configurations[worst].label})",
+                  dpi=_DPI)
+    report.section("Comparison with paper Table 5", id="table5", level=3)
+    _data(report, written, "resonance_ranges", "comparison")
+    report.paragraph(table5_text(study))
+    _comparison_section(report, comparison, 5, unit="Hz", percent=False,
+                        caption="Paper Table 5 (resonance frequencies) against ours")
+    report.section("Comparison with paper Table 6", id="table6", level=3)
+    _data(report, written, "vibration_ranges", "comparison")
+    report.paragraph(table6_text(study))
+    _comparison_section(report, comparison, 6, unit=None, percent=False,
+                        caption="Paper Table 6 (vibration ranges, m and rad) against ours")
+
+    report.section("Safe-operation map", id="safe-map")
+    _data(report, written, "safe_map", "safe_bands")
+    report.paragraph(safe_text(study, safe_rows))
+    report.figure(figures["safe"], "Spindle speeds at which every translation amplitude "
+                  "stays within the limit (forced vibration), per configuration", dpi=_DPI)
+    safe_table = tables["safe_map"]
+    distinct = {milling.operations[o] for o in distinct_cuts(study)}
+    shown_rows = [r for r in safe_table.rows if r["operation"] in distinct]
+    _show(report, safe_table, ["configuration", "operation", "safe_fraction_forced",
+                               "safe_fraction", "n_bands_forced", "safe_above"],
+          rows=shown_rows,
+          caption="Share of the spindle-speed range that is safe (every cut and the bands: "
+          "safe_map.csv, safe_bands.csv)")
+
+    if milling.lobes is not None:
+        report.section("Chatter stability", id="chatter")
+        _data(report, written, "chatter")
+        report.paragraph("Regenerative chatter at the tool point from the platform's "
+                         "tool-point receptance (zero-order method of Altintas and Budak, "
+                         "rigid tool), for the stiffest and the softest configuration; "
+                         "dashed: the cuts' axial depths.")
+        for index in sketch:
+            report.figure(figures[f"lobes-{index}"], "Stability limit against spindle "
+                          f"speed, configuration {study.configurations[index].number}",
+                          dpi=_DPI)
+        chatter = tables["chatter"]
+        _show(report, chatter, ["configuration", "operation", "axial_depth", "critical_depth",
+                                "stable_fraction"],
+              rows=[r for r in chatter.rows if r["operation"] in distinct],
+              caption="Chatter limits at the tool point")
+
+
+def _build(study: PlatformStudy, tables: Mapping[str, Table],
+           files: Sequence[tuple[str, str, str]], provenance: Mapping[str, Any],
+           figures: Mapping[str, RenderedFigure], nav: Sequence[tuple[str, str]] = ()
+           ) -> HtmlReport:
+    milling = study.milling
+    report = HtmlReport("Hexapod table: platform vibration report",
+                        subtitle=f"{len(study.configurations)} configurations, "
+                        f"{0 if milling is None else len(milling.operations)} cuts, pod table "
+                        "with "
+                        f"{study.pods.n_rows} tested lengths "
+                        f"({study.pods.pod_length.min() * PER_MM:.1f}–"
+                        f"{study.pods.pod_length.max() * PER_MM:.1f} mm)", nav=nav)
+    written = [name for name, _, _ in files]
+    _summary_section(report, study, tables)
+    _modes_sections(report, study, tables, written, figures)
+    if study.harmonic is not None:
+        _harmonic_section(report, study, tables, written, figures)
+    if study.milling is not None:
+        _milling_sections(report, study, tables, written, figures)
 
     report.section("Machine-readable outputs", id="outputs")
     report.paragraph("Beside this file: every table as CSV (header 'name [unit]') and JSON "
@@ -372,7 +365,7 @@ def _build(study: PlatformStudy, tables: Mapping[str, _Table],
                  headers={"sha256": "SHA-256 (first 16 digits)"},
                  kinds={"file": "link", "sha256": "digest"},
                  caption="Data files", id="output-files")
-    extra: dict[str, Any] = {"study settings": _settings_text(study)}
+    extra: dict[str, Any] = {"study settings": settings_text(study)}
     if study.pods.provenance:
         extra["pod table origin"] = dict(study.pods.provenance)
     report.provenance({**provenance, **extra})
@@ -393,7 +386,7 @@ def _folder(out_dir: str | Path) -> Path:
     return folder
 
 
-def _write_data(study: PlatformStudy, folder: Path, tables: Mapping[str, _Table],
+def _write_data(study: PlatformStudy, folder: Path, tables: Mapping[str, Table],
                 inputs: Sequence[str | Path]) -> dict[str, str]:
     digests = {}
     for name in TABLES:

@@ -6,16 +6,17 @@ import numpy as np
 import pytest
 
 from hexvib import cli
+from hexvib.dynamics import PlatformDynamics
 from hexvib.errors import HexvibInputError, LossFactorError
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import PlatformInertia
-from hexvib.machining import PlatformDynamics, steady_state_response
 from hexvib.milling import paper_condition
 from hexvib.modal import modal_analysis
 from hexvib.model import PlatformModel
 from hexvib.pods import PodTables
 from hexvib.pose import Pose
 from hexvib.response import ComplexModes, harmonic_response, integrate_steady_state
+from hexvib.spindle import steady_state_response
 from modalid.manifest import read_manifest
 from modalid.podtable import PodTable
 
@@ -65,7 +66,7 @@ def test_proportional_structural_damping_gives_zeta_eta_over_two():
     np.testing.assert_allclose(modes.zeta_state_space, ETA / 2, rtol=1e-9)
     # the upper poles +j sqrt(mu): -Re/|pole| = sin(atan(eta)/2), eta/2 to eta^2/8
     ratios = PlatformDynamics.from_model(_model(damping="hysteretic",
-                                                loss_factor=ETA)).damping_ratios
+                                                loss_factor=ETA)).zeta
     np.testing.assert_allclose(ratios, np.sin(np.arctan(ETA) / 2), rtol=1e-9)
 
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from modalid_datasets import dataset_path
 
-from hexvib.machining import PAPER_CONFIGURATIONS
+from hexvib.configurations import PAPER_CONFIGURATIONS
 from hexvib.report.tables import platform_tables
 from hexvib.run import run_main_job
 from hexvib.study import MillingSettings, StudySettings, WorkspaceGrid, run_platform_study

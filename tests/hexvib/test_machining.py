@@ -1,26 +1,29 @@
-"""Platform vibration under milling forces (hexvib.machining) against closed forms."""
+"""Platform vibration under milling forces (spindle, resonances, safemap) vs closed forms."""
 
 import numpy as np
 import pytest
 
+from hexvib.configurations import PAPER_CONFIGURATIONS, TableConfiguration, paper_operations
+from hexvib.dynamics import PlatformDynamics
 from hexvib.errors import MillingInputError, WorkspaceError
 from hexvib.inertia import PlatformInertia
-from hexvib.machining import (
-    PAPER_CONFIGURATIONS,
-    PlatformDynamics,
-    TableConfiguration,
-    chatter_limits,
-    paper_operations,
-    resonance_table,
-    safe_operation_map,
-    spindle_speed_grid,
-    steady_state_response,
-    sweep_spindle_speed,
-    tool_point_receptance,
-)
 from hexvib.milling import force_harmonics, paper_condition
 from hexvib.model import PlatformModel
 from hexvib.pose import Pose
+from hexvib.resonances import ResonanceTable, resonance_table
+from hexvib.response import ComplexModes
+from hexvib.safemap import (
+    SafeOperationMap,
+    chatter_limits,
+    safe_operation_map,
+    tool_point_receptance,
+)
+from hexvib.spindle import (
+    MachiningResponse,
+    spindle_speed_grid,
+    steady_state_response,
+    sweep_spindle_speed,
+)
 
 MASS = np.array([50.0, 50.0, 50.0, 2.0, 2.0, 2.0])  # kg, kg m^2
 F_N = np.array([100.0, 130.0, 170.0, 310.0, 370.0, 430.0])  # Hz, one per DOF
@@ -128,11 +131,11 @@ def test_sweep_agrees_with_single_speed_and_scales_with_chip_load(decoupled):
 def test_resonance_table_lists_k_f_equal_f_n(decoupled):
     cuts = [paper_condition("roughing", "up")]
     table = resonance_table(decoupled, cuts, (200.0, 20000.0), n_harmonics=6)
-    np.testing.assert_allclose(table.tooth_frequency * table.harmonic, table.natural_frequency,
+    np.testing.assert_allclose(table.tooth_frequency * table.harmonic, table.f_d,
                                rtol=1e-12)
     np.testing.assert_allclose(table.spindle_speed_rpm, 60 * table.tooth_frequency / 3,
                                rtol=1e-12)
-    np.testing.assert_allclose(np.sort(np.unique(table.natural_frequency)),
+    np.testing.assert_allclose(np.sort(np.unique(table.f_d)),
                                F_N * np.sqrt(1 - ZETA**2), rtol=1e-9)
     excited = table.excited(threshold=0.05)[:, 0]
     # decoupled DOFs: u_x is excited by mode 0 only, at odd harmonics only
@@ -177,13 +180,55 @@ def test_safe_map_masks_and_bands(decoupled):
                                   expected & (np.array([4e-3, 1e-3])[None, :, None] < lim))
 
 
+def test_results_are_frozen_validated_and_keyword_only(decoupled):
+    cuts = [paper_condition("roughing", "up"), paper_condition("finishing", "up")]
+    sweep = sweep_spindle_speed(decoupled, cuts, (200.0, 2000.0, 50.0))
+    safe_map = safe_operation_map(sweep, limit=1e-5)
+    table = resonance_table(decoupled, cuts, (200.0, 2000.0))
+    response = steady_state_response(decoupled, cuts[0], 2100.0, n_harmonics=5)
+    arrays = [safe_map.forced_safe, safe_map.axial_depth, table.peak, table.mode,
+              table.tooth_frequency, response.time, response.displacement, response.harmonics,
+              sweep.peak_to_peak, sweep.spindle_speed_rpm]
+    for array in arrays[:-2]:
+        assert not array.flags.writeable
+    for array in arrays[-2:]:
+        with pytest.raises(ValueError, match="read-only"):
+            array[...] = 0
+    fields = {"sweep": sweep, "limit": 1e-5, "rotation_limit": None,
+              "forced_safe": safe_map.forced_safe, "chatter_limit": None,
+              "axial_depth": np.zeros(2)}
+    with pytest.raises(TypeError):
+        SafeOperationMap(*fields.values())
+    with pytest.raises(MillingInputError, match="forced_safe must have shape"):
+        SafeOperationMap(**{**fields, "forced_safe": safe_map.forced_safe[:, :1]})
+    with pytest.raises(MillingInputError, match="amplitude limit"):
+        SafeOperationMap(**{**fields, "limit": 0.0})
+    bad = np.full(safe_map.forced_safe.shape, np.inf)  # inf (no lobe) is allowed, NaN is not
+    bad[0, 0, 0] = np.nan
+    with pytest.raises(MillingInputError, match="chatter_limit holds 1 NaN"):
+        SafeOperationMap(**{**fields, "chatter_limit": bad, "axial_depth": [4e-3, 1e-3]})
+    rows = {name: getattr(table, name) for name in table.__dataclass_fields__}
+    with pytest.raises(MillingInputError, match="peak must have shape"):
+        ResonanceTable(**{**rows, "peak": table.peak[:, :1]})
+    with pytest.raises(MillingInputError, match="tooth_frequency holds 1 NaN"):
+        ResonanceTable(**{**rows, "tooth_frequency": np.r_[np.nan, table.tooth_frequency[1:]]})
+    with pytest.raises(MillingInputError, match="configuration indices"):
+        ResonanceTable(**{**rows, "configuration": table.configuration + 1})
+    with pytest.raises(MillingInputError, match="displacement must have shape"):
+        MachiningResponse(spindle_speed_rpm=2100.0, tooth_frequency=105.0,
+                          time=response.time, displacement=response.displacement[:, 1:],
+                          harmonics=response.harmonics)
+    with pytest.raises(MillingInputError, match="moving mass"):
+        TableConfiguration(number=1, label="no mass", pose=Pose.from_mm_deg(0, 0, 820), mass=0.0)
+
+
 def test_paper_configurations_follow_section_7_trends():
     # Section 7: the lowest vibrations occur at the bottommost position in finishing, the
     # largest at the upmost position with the maximum payload in roughing; the lowest
     # resonance frequencies at the upmost position with the maximum payload.
     dynamics = [PlatformDynamics.from_configuration(c) for c in PAPER_CONFIGURATIONS]
     assert [c.number for c in PAPER_CONFIGURATIONS] == [1, 2, 3, 4, 5, 6]
-    first = [d.natural_frequencies[0] for d in dynamics]
+    first = [d.f_d[0] for d in dynamics]
     assert np.argmin(first) == 5
     assert np.argmax(first) == 0
     sweep = sweep_spindle_speed(dynamics, paper_operations(), (200.0, 20000.0, 200.0))
@@ -204,7 +249,8 @@ def test_bad_inputs():
     with pytest.raises(MillingInputError, match="start"):
         spindle_speed_grid(-10.0, 5000.0, 10.0)
     with pytest.raises(WorkspaceError):
-        TableConfiguration(0, "too high", Pose.from_mm_deg(0, 0, 1200), 40.6).model()
+        TableConfiguration(number=0, label="too high", pose=Pose.from_mm_deg(0, 0, 1200),
+                           mass=40.6).model()
     dyn = PlatformDynamics.from_configuration(PAPER_CONFIGURATIONS[0])
     with pytest.raises(MillingInputError, match="spindle speed"):
         steady_state_response(dyn, paper_condition("roughing", "up"), 0.0)
@@ -242,6 +288,37 @@ def test_cli_map_writes_tables_with_units(tmp_path, capsys):
         assert (tmp_path / name).stat().st_size > 0
     assert "[m]" in (tmp_path / "table6_vibration_ranges.csv").read_text().splitlines()[1]
     assert "safe share" in capsys.readouterr().out
+    # safe_bands.csv has the report's columns; configuration is the Table 2 number
+    bands = (tmp_path / "safe_bands.csv").read_text().splitlines()
+    assert bands[1] == "key,configuration [index],operation,from [rpm],to [rpm]"
+    assert {line.split(",")[1] for line in bands[2:]} == {"1", "6"}
+    assert [c["number"] for c in report["configurations"]] == [1, 6]
+
+
+def test_cli_map_safe_bands_are_the_safe_map_bands(tmp_path):
+    """The CSV lists exactly SafeOperationMap.bands (chatter included) of each grid point."""
+    import json
+
+    out = tmp_path / "grid"
+    args = ["map", "--heights", "760", "880", "--masses", "60", "--operations", "roughing-up",
+            "--rpm", "1000", "6000", "50", "--output", str(out)]
+    assert _cli(args) == 0
+    rows = [line.split(",") for line in (out / "safe_bands.csv").read_text().splitlines()[2:]]
+    assert len({row[0] for row in rows}) == len(rows)  # keys unique over the grid
+    numbers = [c["number"] for c in json.loads((out / "map.json").read_text())["configurations"]]
+    assert numbers == [1, 2]
+    dynamics = [PlatformDynamics.from_configuration(TableConfiguration(
+        number=n, label="", pose=Pose.from_mm_deg(0, 0, z), mass=60.0))
+        for n, z in zip(numbers, (760.0, 880.0), strict=True)]
+    cut = [paper_condition("roughing", "up")]
+    sweep = sweep_spindle_speed(dynamics, cut, (1000.0, 6000.0, 50.0))
+    limits, _ = chatter_limits(dynamics, cut, sweep.spindle_speed_rpm)
+    safe = safe_operation_map(sweep, limit=1e-5, chatter_limit=limits, axial_depth=[4e-3])
+    expected = [(str(n), "roughing-up") for c, n in enumerate(numbers) for _ in safe.bands(c, 0)]
+    assert [(r[1], r[2]) for r in rows] == expected
+    speeds = [speed for c in range(2) for band in safe.bands(c, 0) for speed in band]
+    written = [float(v) for r in rows for v in r[3:]]
+    assert written == pytest.approx(speeds, rel=1e-11)  # the tables keep 12 significant digits
 
 
 def test_cli_milling_json_and_errors(tmp_path, capsys):
@@ -289,3 +366,61 @@ def test_figures_are_pyplot_free(decoupled):
     sweep2 = sweep_spindle_speed([decoupled, other], cut, (500.0, 3000.0, 100.0))
     safe = safe_operation_map(sweep2, limit=1e-5)
     assert isinstance(plot_machining_map(safe, 0, 50.0), Figure)
+
+
+def _modes_in_basis(model, angle):
+    """Complex modes of ``model`` with the basis of its degenerate pair turned by ``angle``.
+
+    Returns the modes and the (upper) pole indices of the pair.
+    """
+    m_inv = np.linalg.inv(model.mass)
+    state = np.block([[np.zeros((6, 6)), np.eye(6)],
+                      [-m_inv @ model.stiffness, -m_inv @ model.damping]])
+    poles, right = np.linalg.eig(state)
+    left = np.linalg.inv(right)
+    upper = np.nonzero(poles.imag > 0)[0]
+    upper = upper[np.argsort(poles.imag[upper])]
+    gaps = np.diff(poles.imag[upper]) / poles.imag[upper][1:]
+    first = int(np.argmin(gaps))
+    assert gaps[first] < 1e-9  # a pair degenerate by symmetry (u_x / u_y), split by round-off
+    pair = upper[[first, first + 1]]
+    rotation = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    for indices in (pair, [int(np.argmin(np.abs(poles - np.conj(poles[p])))) for p in pair]):
+        right[:, indices] = right[:, indices] @ rotation
+        left[indices, :] = rotation.T @ left[indices, :]
+    residues = right[:6, :, None].transpose(1, 0, 2) * (left[:, 6:] @ m_inv)[:, None, :]
+    return ComplexModes(poles, residues), pair
+
+
+def test_resonance_table_does_not_depend_on_the_basis_of_a_degenerate_pair():
+    """A centred pose has u_x / u_y at one frequency: any basis of the pair gives one table."""
+    configuration = PAPER_CONFIGURATIONS[0]
+    reference = PlatformDynamics.from_configuration(configuration)
+    cuts = paper_operations()
+    tables = []
+    modes = []
+    for angle in (0.0, 0.7, 2.1):
+        turned, pair = _modes_in_basis(reference.model, angle)
+        modes.append(turned)
+        dyn = PlatformDynamics(model=reference.model, modes=turned,
+                               tool_point=reference.tool_point, label=reference.label,
+                               height=reference.height, mass=reference.mass)
+        tables.append(resonance_table(dyn, cuts))
+    # the turned bases are bases of the same system: equal receptance (round-off) ...
+    freq = np.linspace(50.0, 400.0, 71)
+    np.testing.assert_allclose(modes[1].receptance(freq), modes[0].receptance(freq),
+                               rtol=1e-9, atol=1e-9 * np.abs(modes[0].receptance(freq)).max())
+    # ... with other residues for each mode of the pair, so a per-mode criterion would differ
+    one = modes[0].residues[pair[0]]
+    assert np.abs(modes[1].residues[pair[0]] - one).max() > 0.1 * np.abs(one).max()
+    for table in tables[1:]:
+        np.testing.assert_array_equal(table.mode, tables[0].mode)
+        # eigenspace sums of the same residues: equal to round-off
+        np.testing.assert_allclose(table.peak, tables[0].peak, rtol=1e-9,
+                                   atol=1e-9 * tables[0].peak.max())
+        np.testing.assert_array_equal(table.excited(), tables[0].excited())
+        np.testing.assert_array_equal(table.frequency_ranges(), tables[0].frequency_ranges())
+    # the pair's two rows carry one eigenspace peak: u_x and u_y alike
+    rows = np.nonzero(np.isin(tables[0].mode, [0, 1]) & (tables[0].harmonic == 1))[0]
+    assert rows.size == 2
+    np.testing.assert_allclose(tables[0].peak[rows[0]], tables[0].peak[rows[1]], rtol=1e-6)

@@ -6,14 +6,15 @@ import numpy as np
 import pytest
 
 from hexvib import cli
+from hexvib.dynamics import PlatformDynamics
 from hexvib.geometry import HexapodGeometry
 from hexvib.inertia import PlatformInertia
-from hexvib.machining import PlatformDynamics, steady_state_response
 from hexvib.milling import paper_condition
 from hexvib.model import PlatformModel
 from hexvib.pods import PodTables
 from hexvib.pose import Pose
 from hexvib.report.tables import platform_tables
+from hexvib.spindle import steady_state_response
 from hexvib.uncertainty import (
     frequency_uncertainty,
     monte_carlo,
@@ -95,7 +96,7 @@ def test_peak_amplitude_std_follows_the_damping():
     def peak(pods):  # u_x at the speed whose tooth frequency meets the lowest mode
         dynamics = PlatformDynamics.from_model(PlatformModel.at_pose(GEOMETRY, pose, pods,
                                                                      INERTIA))
-        resonance = 60 * dynamics.natural_frequencies[0] / 3
+        resonance = 60 * dynamics.f_d[0] / 3
         return steady_state_response(dynamics, condition, resonance).amplitude[:1]
 
     value, std = propagate(peak, table)
