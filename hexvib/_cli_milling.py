@@ -144,7 +144,7 @@ def _other_damping_peaks(args: argparse.Namespace, condition: MillingCondition
     """Largest amplitude per DOF under the other damping model (hexvib.damping)."""
     other = other_damping(args)
     try:
-        dynamics, _ = _dynamics(other, _configurations(args))
+        dynamics, _, _ = _dynamics(other, _configurations(args))
     except HexvibError as err:
         return {"damping": other.damping, "not_computed": str(err)}
     sweep = sweep_spindle_speed(dynamics, condition, tuple(args.rpm))
