@@ -142,7 +142,7 @@ def map_round(scratch: Path) -> dict[str, float]:
         compute, "computation (map --json, in process)")
     args = build_parser().parse_args(["map"])
     operations = [_operation_condition(op, direction) for op, direction in PAPER_OPERATIONS]
-    dynamics, _ = _dynamics(args, list(PAPER_CONFIGURATIONS))
+    dynamics, _, _ = _dynamics(args, list(PAPER_CONFIGURATIONS))
     sweep = sweep_spindle_speed(dynamics, operations, tuple(args.rpm))
     chatter, lobes = chatter_limits(dynamics, operations, sweep.spindle_speed_rpm)
     safe_map = safe_operation_map(sweep, limit=args.limit, chatter_limit=chatter,
