@@ -27,7 +27,6 @@ from hexvib.errors import HexvibError, MillingInputError
 from hexvib.milling import TI6AL4V_BUDAK_1996, MillingCondition, paper_condition
 from hexvib.model import DOF_UNITS, DOFS
 from hexvib.pose import Pose
-from hexvib.report.tables import safe_bands_table
 from hexvib.resonances import ResonanceTable, resonance_table
 from hexvib.safemap import chatter_limits, safe_operation_map
 from hexvib.spindle import SpindleSweep, sweep_spindle_speed
@@ -403,6 +402,8 @@ def _run_map(args: argparse.Namespace) -> int:
         atomic_write_text(folder / "table6_vibration_ranges.csv", _ranges_csv(
             "min / max over configurations of the largest amplitude over spindle speed",
             sweep.operations, table6, DOF_UNITS), inputs=inputs.files)
+        from hexvib.report.tables import safe_bands_table  # the report's table, when written
+
         bands = safe_bands_table(safe_map, [c.number for c in kept], include_chatter=True)
         atomic_write_text(folder / "safe_bands.csv", bands.to_csv(), inputs=inputs.files)
         atomic_write_text(folder / "map.json", json.dumps(report, indent=1),

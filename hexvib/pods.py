@@ -28,16 +28,18 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hexvib.errors import PodTablesError
-from modalid.campaign import CampaignResult, pod_tables_by_pod
 from modalid.errors import ExtrapolationError
 from modalid.io.podtable import read_pod_tables_csv
 from modalid.podtable import Interpolation, PodTable
+
+if TYPE_CHECKING:  # the campaign (identification) is imported where it is used
+    from modalid.campaign import CampaignResult
 
 __all__ = ["N_PODS", "PodTables", "as_pod_tables"]
 
@@ -120,6 +122,8 @@ class PodTables:
             Fewer than six pods have a successful test, or a successful test names no pod
             (names the manifest and the test).
         """
+        from modalid.campaign import pod_tables_by_pod
+
         source = str(result.manifest.path)
         unnamed = [t.spec.id for t in result.tests if t.ok and "pod" not in t.spec.settings]
         if unnamed:

@@ -30,7 +30,6 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.integrate import solve_ivp
 
 from hexvib.damping import hysteretic_poles
 from hexvib.errors import HexvibInputError
@@ -372,6 +371,8 @@ def integrate_steady_state(
     t_max : float
         Longest allowed integration [s]; a longer one raises :class:`HexvibInputError`.
     """
+    from scipy.integrate import solve_ivp  # only this solve needs it (0.3 s to import)
+
     _single(model)
     if model.loss_factor is not None:
         raise HexvibInputError("a hysteretic model has no time integration (it is not causal): "

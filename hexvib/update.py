@@ -47,7 +47,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares, linear_sum_assignment
 
 from hexvib.errors import HexvibInputError, ModeMatchError, UpdateConvergenceError
 from hexvib.geometry import HexapodGeometry
@@ -444,6 +443,8 @@ def _mac(measured: NDArray[np.float64], model: NDArray[np.float64]) -> NDArray[n
 
 def _assign(case: _Case, modes: ModalResult) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """Model mode per measured mode, and the MACs (NaN without shapes); module docstring."""
+    from scipy.optimize import linear_sum_assignment  # imported by the one command using it
+
     measured = case.test.modes
     n = len(measured)
     f_meas = np.array([m.f_n for m in measured])
@@ -577,6 +578,8 @@ def update_inertia(
         A test lacks a pose or mass, a parameter is not determined by the measurements, or
         the fitted inertia is no rigid body.
     """
+    from scipy.optimize import least_squares  # imported by the one command using it
+
     path = measured.path
     if fit_centre_height and mass_form != "rigid_body":
         raise HexvibInputError(
