@@ -51,3 +51,18 @@ def test_modalid_never_imports_hexvib():
     result = _run(code)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "False"
+
+
+def test_the_command_lines_start_without_the_heavy_modules_they_may_not_need():
+    # every command pays for what `import hexvib.cli` / `modalid.cli` pulls in: the
+    # identification, time integration, optimisation and plotting are imported where used
+    heavy = ("scipy.integrate", "scipy.optimize", "scipy.signal", "modalid.identify",
+             "modalid.campaign", "matplotlib", "pandas")
+    code = (
+        "import sys\n"
+        "import hexvib.cli, modalid.cli\n"
+        f"print(sorted(m for m in {heavy!r} if m in sys.modules))\n"
+    )
+    result = _run(code)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "[]"
