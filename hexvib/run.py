@@ -31,6 +31,7 @@ from modalid_datasets import dataset_path
 from hexvib.damping import DampingModel, check_damping_model
 from hexvib.errors import HexvibError
 from hexvib.report import write_platform_report
+from hexvib.report.figures import start_platform_figures
 from hexvib.report.index import subreport_nav, write_index
 from hexvib.study import PlatformStudy, StudySettings, run_platform_study
 from modalid.campaign import CampaignResult, run_campaign
@@ -152,9 +153,10 @@ def run_main_job(
             say("[2/3] platform study: Table 2 modes, workspace maps, Section 4 harmonic case, "
                 "milling sweeps")
             try:
+                # the figures of each stage start drawing while the later stages compute
                 study = run_platform_study(pods, settings=_with_damping(
                     settings or StudySettings(), damping or campaign.damping),
-                    progress=progress)
+                    progress=progress, ready=start_platform_figures)
             except (HexvibError, ModalidError) as err:
                 why = f"platform study failed: {' '.join(str(err).split())}"
         write_identification_report(

@@ -99,6 +99,7 @@ __all__ = [
     "PlatformStudy",
     "PoseCoverage",
     "Progress",
+    "Ready",
     "StudySettings",
     "WorkspaceGrid",
     "run_platform_study",
@@ -118,6 +119,9 @@ _ROUND_OFF = 1e-10  # amplitudes below this share of the largest are an unexcite
 
 Progress = Callable[[str, int, int], None]
 """``progress(stage, done, total)``, called as long stages advance."""
+
+Ready = Callable[[str, Mapping[str, Any]], None]
+"""``ready(stage, parts)``, called with a stage's results as soon as they exist."""
 
 
 def _floats(values: Sequence[float] | NDArray[np.float64]) -> tuple[float, ...]:
@@ -830,6 +834,7 @@ def run_platform_study(
     geometry: HexapodGeometry | None = None,
     settings: StudySettings = StudySettings(),
     progress: Progress | None = None,
+    ready: Ready | None = None,
 ) -> PlatformStudy:
     """Modes, frequency maps, harmonic case, milling study and paper comparison.
 
@@ -845,6 +850,12 @@ def run_platform_study(
         ``progress(stage, done, total)`` with stages ``"modes"``, ``"workspace maps"``,
         ``"harmonic response"``, ``"milling sweep"`` (per configuration), ``"chatter
         limits"``, ``"comparison"``.
+    ready : callable, optional
+        ``ready(stage, parts)`` as soon as a stage's results exist, before the later stages
+        run: ``"modes"`` (``geometry``, ``pods``, ``configurations``, ``modes``), ``"maps"``
+        (``height_map``, ``payload_map``, ``xy_map``), ``"harmonic"`` (``harmonic``, when
+        computed). The same objects end up in the returned study; the main job starts
+        drawing their figures while the milling study runs.
 
     Returns
     -------
@@ -882,6 +893,9 @@ def run_platform_study(
                                                          label=configuration.label))
         _report(progress, "modes", index + 1, n_config)
     dynamics, modes = tuple(dynamics_list), tuple(modes_list)
+    if ready is not None:
+        ready("modes", {"geometry": geometry, "pods": pods, "configurations": configurations,
+                        "modes": modes})
 
     grid = effective.workspace
     options = {"inertia": effective.inertia, "mass_form": effective.mass_form,
@@ -898,12 +912,16 @@ def run_platform_study(
     xy_map = sweep_workspace(geometry, pods, x=grid.xy, y=grid.xy, z=grid.xy_heights,
                              masses=[grid.xy_mass], **options).squeeze()  # type: ignore[arg-type]
     _report(progress, "workspace maps", 3, 3)
+    if ready is not None:
+        ready("maps", {"height_map": height_map, "payload_map": payload_map, "xy_map": xy_map})
 
     harmonic = None
     if coverage[-1].computed:
         _report(progress, "harmonic response", 0, 1)
         harmonic = _harmonic(replace(effective, extrapolate=allow), geometry, pods, dynamics)
         _report(progress, "harmonic response", 1, 1)
+        if ready is not None:
+            ready("harmonic", {"harmonic": harmonic})
 
     milling = _milling(effective, dynamics, progress) if dynamics else None
     damping_comparison, note = None, "no milling study"

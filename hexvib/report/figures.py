@@ -9,8 +9,8 @@ module-level so that a worker finds them by name; they take only those extracted
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -201,7 +201,38 @@ def _lobes_figure(lobes: StabilityLobes, speeds: NDArray[np.float64],
 def sketched_configurations(study: PlatformStudy) -> list[int]:
     """Indices of the configurations drawn as mode shapes and lobes: stiffest and softest
     (none when the study computed no configuration)."""
-    return sorted({0, len(study.configurations) - 1}) if study.configurations else []
+    return _sketched(len(study.configurations))
+
+
+def _sketched(n_configurations: int) -> list[int]:
+    return sorted({0, n_configurations - 1}) if n_configurations else []
+
+
+def start_platform_figures(stage: str, parts: Mapping[str, Any], *,
+                           dpi: float = FIGURE_DPI) -> None:
+    """Submit the figures of a study stage as soon as it is computed (the study's ``ready``).
+
+    Each is submitted with the very arguments :func:`platform_figures` gives it later, so the
+    active renderer (:class:`~modalid.report.render.FigureRenderer`), which keeps a figure
+    under the digest of its specification, hands the finished one back then: the workers draw
+    the pod table, the maps, the mode shapes and the harmonic case while the milling study
+    runs. Outside a renderer block nothing is drawn here.
+    """
+    renderer = active_renderer()
+    if stage == "modes":
+        figures = [(plot_pod_table, (parts["pods"],), "png")]
+        figures += [(_mode_figure, (parts["geometry"], parts["configurations"][index],
+                                    parts["modes"][index]), "svg")
+                    for index in _sketched(len(parts["configurations"]))]
+    elif stage == "maps":
+        figures = [(_payload_figure, (parts["payload_map"],), "png"),
+                   (_xy_figure, (parts["xy_map"],), "png")]
+    elif stage == "harmonic":
+        figures = [(_harmonic_figure, (parts["harmonic"],), "png")]
+    else:
+        return
+    for function, args, image in figures:
+        renderer.submit(function, *args, dpi=dpi, format=image)
 
 
 def most_affected_configuration(study: PlatformStudy) -> int:
