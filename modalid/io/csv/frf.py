@@ -24,17 +24,17 @@ from modalid.io._common import (
     split_number_unit,
 )
 from modalid.io.atomic import atomic_write
-from modalid.io.csv.layout import (
+from modalid.io.csv._layout import (
     FRF_KEYS,
-    _Header,
-    _read_header,
-    _split_column,
+    Header,
     channel_place,
+    check_writable_name,
     header_number,
+    read_header,
     refuse_keys,
+    split_column,
 )
-from modalid.io.csv.parse import _check_missing, _read_block, _trim_blank_tail
-from modalid.io.csv.records import _check_writable_name
+from modalid.io.csv._parse import check_missing, read_block, trim_blank_tail
 from modalid.records import Channel, Source
 from modalid.units import Quantity, parse_frf_unit
 
@@ -53,7 +53,7 @@ def _frf_unit(text: str | None, column: str, path: Path) -> tuple[Quantity, Quan
 
 
 def _frf_channels(
-    header: _Header, names: Sequence[str], path: Path
+    header: Header, names: Sequence[str], path: Path
 ) -> tuple[list[str], list[str]]:
     outputs = list(header.specs["output"])
     inputs = list(header.specs["input"])
@@ -97,10 +97,10 @@ def read_csv_frf(path: str | Path, *, strict: bool = False) -> FRF:
         overflows in SI units, bad header values, unknown or inconsistent units.
     """
     path = require_file(path)
-    header = _read_header(path)
+    header = read_header(path)
     refuse_keys(header, ("fs",), "a CSV record", "an FRF")
     _refuse_unknown_keys(header, path)
-    raw = [_split_column(c) for c in header.columns]
+    raw = [split_column(c) for c in header.columns]
     names = [n for n, _ in raw]
     units = {n: u for n, u in raw}
     for name in names:
@@ -155,8 +155,8 @@ def read_csv_frf(path: str | Path, *, strict: bool = False) -> FRF:
                              f"line {header.column_line}")
 
     require_line_end(path)
-    values = _trim_blank_tail(_read_block(path, names, header.first_line - 1))
-    _check_missing(values, names, path, header.first_line, at_end=True)
+    values = trim_blank_tail(read_block(path, names, header.first_line - 1))
+    check_missing(values, names, path, header.first_line, at_end=True)
     if values.shape[0] < 2:
         raise InputFileError(path, f"an FRF needs at least two frequency lines, has "
                              f"{values.shape[0]}")
@@ -233,7 +233,7 @@ _FRF_CHANNEL_KEYS = ("quantity", "node", "direction")
 _KEY_LIKE = re.compile(r"[A-Za-z_]\w*")
 
 
-def _refuse_unknown_keys(header: _Header, path: Path) -> None:
+def _refuse_unknown_keys(header: Header, path: Path) -> None:
     """InputFileError naming the line of a header key an FRF does not have.
 
     The FRF header is a closed set: a misspelt ``# n_average:`` or ``# window_decay_rat:``
@@ -261,7 +261,7 @@ def _refuse_unknown_keys(header: _Header, path: Path) -> None:
 
 
 def _frf_header(
-    header: _Header, quantity: FRFQuantity, path: Path
+    header: Header, quantity: FRFQuantity, path: Path
 ) -> tuple[str, int | None, float]:
     """Estimator, number of averages and window decay rate [1/s] of the header block.
 
@@ -305,7 +305,7 @@ def _frf_header(
 
 
 def _spec_channel(
-    name: str, quantity: Quantity, header: _Header, kind: str, path: Path
+    name: str, quantity: Quantity, header: Header, kind: str, path: Path
 ) -> Channel:
     spec = header.specs[kind].get(name, {})
     where = header.where(f"{kind} {name}")
@@ -357,7 +357,7 @@ def write_csv_frf(
         lines.append(f"# pod_length: {frf.pod_length!r} m")
     for kind, channels in (("output", frf.outputs), ("input", frf.inputs)):
         for channel in channels:
-            _check_writable_name(channel.name, path)
+            check_writable_name(channel.name, path)
             if "/" in channel.name:
                 raise ChannelError(channel.name, "cannot be written in a CSV FRF column "
                                    "name (no '/')", path)

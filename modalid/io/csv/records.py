@@ -20,8 +20,14 @@ from modalid.io._common import (
     to_si,
 )
 from modalid.io.atomic import atomic_write
-from modalid.io.csv.layout import _ENTRY, _RESERVED, _TIME_NAMES, _layout
-from modalid.io.csv.parse import _check_missing, _check_time, _rate, _read_block, _trim_blank_tail
+from modalid.io.csv._layout import ENTRY, RESERVED, check_writable_name, read_layout
+from modalid.io.csv._parse import (
+    check_missing,
+    check_time,
+    read_block,
+    record_rate,
+    trim_blank_tail,
+)
 from modalid.records import Record, Source
 
 logger = logging.getLogger(__name__)
@@ -60,19 +66,19 @@ def read_csv_record(
         For each bad input listed in the module docstring, naming file, channel and line.
     """
     path = require_file(path)
-    layout = _layout(path, sensitivities)
+    layout = read_layout(path, sensitivities)
     require_line_end(path)
-    values = _trim_blank_tail(_read_block(path, layout.column_names, layout.first_line - 1))
-    _check_missing(values, layout.column_names, path, layout.first_line, at_end=True)
+    values = trim_blank_tail(read_block(path, layout.column_names, layout.first_line - 1))
+    check_missing(values, layout.column_names, path, layout.first_line, at_end=True)
     if values.shape[0] < 2:
         raise InputFileError(path, f"needs at least two data rows, has {values.shape[0]}")
     check_finite(values.T, layout.column_names, path, first_line=layout.first_line)
     time = None
     if layout.time_column is not None:
         time = values[:, layout.time_column] * layout.time_factor
-    fs = _rate(layout, time, values.shape[0])
+    fs = record_rate(layout, time, values.shape[0])
     if time is not None:
-        _check_time(time, fs, float(time[0]), 0, None, path, layout.first_line)
+        check_time(time, fs, float(time[0]), 0, None, path, layout.first_line)
     samples = to_si(values[:, list(layout.channel_columns)].T, layout.factors,
                     layout.channel_names(), path, first_line=layout.first_line)
     record = Record(
@@ -92,17 +98,11 @@ def read_csv_record(
     return record
 
 
-def _check_writable_name(name: str, path: Path) -> None:
-    if any(c in name for c in ":[]\r\n") or name.strip().lower() in _TIME_NAMES:
-        raise ChannelError(name, "cannot be written as a CSV column name (no ':', '[', ']', "
-                           "line breaks, and not 'time' / 't')", path)
-
-
 def _metadata_lines(metadata: Mapping[str, Any]) -> list[str]:
     lines = []
     for key, value in metadata.items():
         simple = isinstance(value, str | int | float | bool) and "\n" not in str(value)
-        if simple and _ENTRY.match(f"{key}: x") and str(key).lower() not in _RESERVED:
+        if simple and ENTRY.match(f"{key}: x") and str(key).lower() not in RESERVED:
             lines.append(f"# {key}: {value}")
         else:
             logger.info("metadata '%s' is not written to CSV (not a one-line scalar)", key)
@@ -139,7 +139,7 @@ def write_csv_record(
     if record.pod_length is not None:
         lines.append(f"# pod_length: {record.pod_length!r} m")
     for channel in record.channels:
-        _check_writable_name(channel.name, path)
+        check_writable_name(channel.name, path)
         tokens = {"quantity": channel.quantity.value}
         if channel.sensitivity != 1.0:
             tokens["sensitivity"] = format_sensitivity(channel.quantity, channel.sensitivity)

@@ -12,17 +12,17 @@ from numpy.typing import NDArray
 
 from modalid.errors import InputFileError
 from modalid.io._common import check_finite, require_file, require_line_end, to_si
-from modalid.io.csv.layout import _layout
-from modalid.io.csv.parse import (
-    _check_missing,
-    _check_time,
-    _locate_bytes,
-    _locate_text,
-    _ragged,
-    _rate,
-    _rate_from_time,
-    _read_block,
-    _read_kwargs,
+from modalid.io.csv._layout import read_layout
+from modalid.io.csv._parse import (
+    check_missing,
+    check_time,
+    locate_bytes,
+    locate_text,
+    ragged_error,
+    rate_from_time,
+    read_block,
+    read_kwargs,
+    record_rate,
 )
 from modalid.records import Channel, Record, Source
 
@@ -76,7 +76,7 @@ class CsvStream:
         chunk_rows: int = _CHUNK_ROWS,
     ) -> None:
         self._path = require_file(path)
-        self._layout = _layout(self._path, sensitivities)
+        self._layout = read_layout(self._path, sensitivities)
         self._chunk_rows = int(chunk_rows)
         n_lines, sha256, last = _scan(self._path)
         self._n_samples = n_lines - (self._layout.first_line - 1)
@@ -86,12 +86,12 @@ class CsvStream:
         self._source = Source(path=str(self._path), sha256=sha256)
         self._start = 0.0
         if self._layout.time_column is None:
-            self._fs = _rate(self._layout, None, self._n_samples)
+            self._fs = record_rate(self._layout, None, self._n_samples)
             return
         column = self._layout.time_column
-        first = _read_block(self._path, self._layout.column_names,
+        first = read_block(self._path, self._layout.column_names,
                             self._layout.first_line - 1, 1)
-        _check_missing(first, self._layout.column_names, self._path,
+        check_missing(first, self._layout.column_names, self._path,
                        self._layout.first_line, at_end=False)
         try:
             end = float(next(_csv.reader([last]))[column]) * self._layout.time_factor
@@ -101,7 +101,7 @@ class CsvStream:
         self._start = float(first[0, column]) * self._layout.time_factor
         self._fs = (
             self._layout.fs if self._layout.fs is not None
-            else _rate_from_time(self._start, end, self._n_samples, self._path)
+            else rate_from_time(self._start, end, self._n_samples, self._path)
         )
 
     @property
@@ -150,18 +150,18 @@ class CsvStream:
         layout, path = self._layout, self._path
         row = 0
         with pd.read_csv(path, chunksize=self._chunk_rows,
-                         **_read_kwargs(layout.n_columns, layout.first_line - 1)) as reader:
+                         **read_kwargs(layout.n_columns, layout.first_line - 1)) as reader:
             while row < self._n_samples:
                 try:
                     frame = next(reader)
                 except StopIteration:
                     break
                 except UnicodeDecodeError as err:
-                    raise _locate_bytes(path, layout.first_line - 1 + row, err) from err
+                    raise locate_bytes(path, layout.first_line - 1 + row, err) from err
                 except pd.errors.ParserError as err:
-                    raise _ragged(err, path) from err
+                    raise ragged_error(err, path) from err
                 except ValueError as err:
-                    raise _locate_text(path, layout.column_names, layout.first_line - 1 + row,
+                    raise locate_text(path, layout.column_names, layout.first_line - 1 + row,
                                        self._chunk_rows, err) from err
                 values = frame.to_numpy(dtype=np.float64)[: self._n_samples - row]
                 yield row, values
@@ -186,11 +186,11 @@ class CsvStream:
         for row, values in self._chunks():
             first_line = layout.first_line + row
             at_end = row + values.shape[0] == self._n_samples
-            _check_missing(values, layout.column_names, self._path, first_line, at_end=at_end)
+            check_missing(values, layout.column_names, self._path, first_line, at_end=at_end)
             check_finite(values.T, layout.column_names, self._path, first_line=first_line)
             if layout.time_column is not None:
                 time = values[:, layout.time_column] * layout.time_factor
-                _check_time(time, self._fs, self._start, row, previous, self._path, first_line)
+                check_time(time, self._fs, self._start, row, previous, self._path, first_line)
                 previous = float(time[-1])
             pending.append(to_si(values[:, columns].T, layout.factors,
                                  layout.channel_names(), self._path, first_line=first_line))

@@ -11,14 +11,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from modalid.errors import ChannelError, InputFileError
-from modalid.io.csv.layout import _Layout, decode_line
+from modalid.io.csv._layout import Layout, decode_line
 
 _NAN_TEXT = {"nan", "-nan", "+nan", "na", "n/a", "null"}
 TIME_TOLERANCE = 0.05  # allowed deviation of a time stamp from the grid [sampling intervals]
 RATE_SNAP = 1e-5  # relative distance of a rate from an integer within which it is rounded
 
 
-def _read_kwargs(n_columns: int, skip: int) -> dict[str, Any]:
+def read_kwargs(n_columns: int, skip: int) -> dict[str, Any]:
     return {
         "header": None, "names": list(range(n_columns)), "skiprows": skip,
         "dtype": np.float64, "keep_default_na": False, "na_values": [""],
@@ -26,14 +26,14 @@ def _read_kwargs(n_columns: int, skip: int) -> dict[str, Any]:
     }
 
 
-def _ragged(err: Exception, path: Path) -> InputFileError:
+def ragged_error(err: Exception, path: Path) -> InputFileError:
     match = re.search(r"line (\d+)", str(err))
     location = f"line {match.group(1)}" if match else None
     return InputFileError(path, f"a row has more fields than the column row "
                           f"(unequal row lengths): {err}", location)
 
 
-def _locate_bytes(path: Path, skip: int, err: UnicodeDecodeError) -> InputFileError:
+def locate_bytes(path: Path, skip: int, err: UnicodeDecodeError) -> InputFileError:
     """The error for the first line after ``skip`` lines that is not UTF-8."""
     with open(path, "rb") as handle:
         for number, raw in enumerate(handle, start=1):
@@ -45,7 +45,7 @@ def _locate_bytes(path: Path, skip: int, err: UnicodeDecodeError) -> InputFileEr
     return InputFileError(path, f"not UTF-8 text: {err}")
 
 
-def _locate_text(
+def locate_text(
     path: Path, column_names: Sequence[str], skip: int, n_rows: int | None, err: Exception
 ) -> Exception:
     """The error for the first non-numeric cell in ``n_rows`` rows after ``skip`` lines."""
@@ -72,26 +72,26 @@ def _locate_text(
     return InputFileError(path, f"cannot read the table: {err}")
 
 
-def _read_block(
+def read_block(
     path: Path, column_names: Sequence[str], skip: int, n_rows: int | None = None
 ) -> NDArray[np.float64]:
     """(n_rows, n_columns) numbers of the table rows after ``skip`` lines."""
     import pandas as pd  # here, not at import: see the package docstring
 
     try:
-        frame = pd.read_csv(path, nrows=n_rows, **_read_kwargs(len(column_names), skip))
+        frame = pd.read_csv(path, nrows=n_rows, **read_kwargs(len(column_names), skip))
     except pd.errors.EmptyDataError as err:
         raise InputFileError(path, "no data rows") from err
     except UnicodeDecodeError as err:
-        raise _locate_bytes(path, skip, err) from err
+        raise locate_bytes(path, skip, err) from err
     except pd.errors.ParserError as err:
-        raise _ragged(err, path) from err
+        raise ragged_error(err, path) from err
     except ValueError as err:
-        raise _locate_text(path, column_names, skip, n_rows, err) from err
+        raise locate_text(path, column_names, skip, n_rows, err) from err
     return frame.to_numpy(dtype=np.float64)
 
 
-def _trim_blank_tail(values: NDArray[np.float64]) -> NDArray[np.float64]:
+def trim_blank_tail(values: NDArray[np.float64]) -> NDArray[np.float64]:
     """Drop trailing rows in which every field is empty (blank lines at the end of file)."""
     empty = np.isnan(values).all(axis=1)
     if not empty.any() or not empty[-1]:
@@ -100,7 +100,7 @@ def _trim_blank_tail(values: NDArray[np.float64]) -> NDArray[np.float64]:
     return values[:last] if not empty.all() else values[:0]
 
 
-def _check_missing(
+def check_missing(
     values: NDArray[np.float64],
     column_names: Sequence[str],
     path: Path,
@@ -132,7 +132,7 @@ def _check_missing(
                            f"{first_line + int(rows[0])}", path)
 
 
-def _check_time(
+def check_time(
     time: NDArray[np.float64],
     fs: float,
     start: float,
@@ -163,7 +163,7 @@ def _check_time(
         )
 
 
-def _rate_from_time(start: float, end: float, n_samples: int, path: Path) -> float:
+def rate_from_time(start: float, end: float, n_samples: int, path: Path) -> float:
     if n_samples < 2 or end <= start:
         raise InputFileError(path, "the time column does not span an interval")
     rate = (n_samples - 1) / (end - start)
@@ -171,12 +171,12 @@ def _rate_from_time(start: float, end: float, n_samples: int, path: Path) -> flo
     return float(nearest) if nearest >= 1 and abs(rate - nearest) <= RATE_SNAP * nearest else rate
 
 
-def _rate(layout: _Layout, time: NDArray[np.float64] | None, n_samples: int) -> float:
+def record_rate(layout: Layout, time: NDArray[np.float64] | None, n_samples: int) -> float:
     if layout.fs is not None:
         return layout.fs
     if time is None:
         raise InputFileError(layout.path, "no sampling rate: give '# fs: <rate> Hz' or a "
                              "'time [s]' column")
-    return _rate_from_time(float(time[0]), float(time[-1]), n_samples, layout.path)
+    return rate_from_time(float(time[0]), float(time[-1]), n_samples, layout.path)
 
 

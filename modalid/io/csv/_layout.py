@@ -26,19 +26,19 @@ from modalid.records import Channel
 from modalid.units import Quantity, parse_unit
 
 _SPECIAL = re.compile(r"^(channel|output|input)\s+(.+?)\s*:\s*(.*)$", re.IGNORECASE)
-_ENTRY = re.compile(r"^([A-Za-z_][\w .-]*?)\s*:\s*(.*)$")
+ENTRY = re.compile(r"^([A-Za-z_][\w .-]*?)\s*:\s*(.*)$")
 _COLUMN = re.compile(r"^\s*(.*?)\s*(?:\[([^\]]*)\])?\s*$")
-_TIME_NAMES = ("time", "t")
+TIME_NAMES = ("time", "t")
 _TIME_UNITS = {None: 1.0, "": 1.0, "s": 1.0, "ms": 1e-3}
 _PAIR = re.compile(r"[A-Za-z_]\w*\s*=.*")
 _CHANNEL_KEYS = {"quantity", "unit", "sensitivity", "node", "direction"}
 _RECORD_KEYS = ("fs", "pod_length")
 FRF_KEYS = ("quantity", "estimator", "n_averages", "window_decay_rate")
-_RESERVED = {*_RECORD_KEYS, *FRF_KEYS}
+RESERVED = {*_RECORD_KEYS, *FRF_KEYS}
 
 
 @dataclass
-class _Header:
+class Header:
     path: Path
     entries: dict[str, str] = field(default_factory=dict)  # lower-case known keys + metadata
     metadata: dict[str, str] = field(default_factory=dict)
@@ -82,8 +82,8 @@ def decode_line(raw: bytes, path: Path, number: int) -> str:
     return line
 
 
-def _read_header(path: Path) -> _Header:
-    header = _Header(path)
+def read_header(path: Path) -> Header:
+    header = Header(path)
     blank = True
     with open(path, "rb") as handle:
         for number, raw in enumerate(handle, start=1):
@@ -107,11 +107,11 @@ def _read_header(path: Path) -> _Header:
                 header.specs[kind][name] = parse_tokens(spec)
                 header.lines[f"{kind} {name}"] = number
                 continue
-            entry = _ENTRY.match(body)
+            entry = ENTRY.match(body)
             if entry:
                 key, value = entry.group(1).strip(), entry.group(2).strip()
-                target = header.entries if key.lower() in _RESERVED else header.metadata
-                key = key.lower() if key.lower() in _RESERVED else key
+                target = header.entries if key.lower() in RESERVED else header.metadata
+                key = key.lower() if key.lower() in RESERVED else key
                 if key in target:
                     raise InputFileError(path, f"header key '{key}' given twice", f"line {number}")
                 target[key] = value
@@ -135,7 +135,7 @@ def _check_pairs(spec: str, kind: str, name: str, path: Path, number: int) -> No
                              "(write key=value; key=value ...)", f"line {number}")
 
 
-def refuse_keys(header: _Header, keys: tuple[str, ...], other: str, this: str) -> None:
+def refuse_keys(header: Header, keys: tuple[str, ...], other: str, this: str) -> None:
     """InputFileError naming the line of a header key of the other file kind (not ignored)."""
     for key in keys:
         if key in header.entries:
@@ -143,7 +143,7 @@ def refuse_keys(header: _Header, keys: tuple[str, ...], other: str, this: str) -
                                  f"{this}", header.where(key))
 
 
-def _merge_sidecar(header: _Header) -> None:
+def _merge_sidecar(header: Header) -> None:
     side_path = sidecar_of(header.path)
     if side_path is None:
         return
@@ -172,14 +172,14 @@ def _merge_sidecar(header: _Header) -> None:
             target[key.lower()] = str(value)
 
 
-def _split_column(raw: str) -> tuple[str, str | None]:
+def split_column(raw: str) -> tuple[str, str | None]:
     match = _COLUMN.match(raw)
     assert match is not None  # the pattern matches any string
     return match.group(1), match.group(2)
 
 
 @dataclass(frozen=True)
-class _Layout:
+class Layout:
     path: Path
     first_line: int
     n_columns: int
@@ -263,8 +263,8 @@ def channel_place(
     return node, None if label is None else canonical_direction(label)
 
 
-def _layout(path: Path, sensitivities: Mapping[str, str] | None) -> _Layout:
-    header = _read_header(path)
+def read_layout(path: Path, sensitivities: Mapping[str, str] | None) -> Layout:
+    header = read_header(path)
     refuse_keys(header, FRF_KEYS, "a CSV FRF", "a record")
     _merge_sidecar(header)
     names: list[str] = []
@@ -272,11 +272,11 @@ def _layout(path: Path, sensitivities: Mapping[str, str] | None) -> _Layout:
     time_unit: str | None = None
     seen: dict[str, int] = {}
     for index, raw in enumerate(header.columns):
-        name, unit = _split_column(raw)
+        name, unit = split_column(raw)
         if not name:
             raise InputFileError(path, f"column {index + 1} has no name",
                                  f"line {header.column_line}")
-        if name.lower() in _TIME_NAMES:
+        if name.lower() in TIME_NAMES:
             if time_column is not None:
                 raise InputFileError(path, "two time columns", f"line {header.column_line}")
             time_column, time_unit = index, unit
@@ -301,7 +301,7 @@ def _layout(path: Path, sensitivities: Mapping[str, str] | None) -> _Layout:
     channels, factors = [], []
     for name, index in seen.items():
         channel, factor = _parse_channel(
-            name, _split_column(header.columns[index])[1], specs.get(name, {}),
+            name, split_column(header.columns[index])[1], specs.get(name, {}),
             sensitivities.get(name), path, header.where(f"channel {name}"),
         )
         channels.append(channel)
@@ -314,7 +314,7 @@ def _layout(path: Path, sensitivities: Mapping[str, str] | None) -> _Layout:
         header, "pod_length",
         lambda text: parse_value(text, Quantity.DISPLACEMENT, default_unit="m"),
     )
-    return _Layout(
+    return Layout(
         path=path,
         first_line=header.first_line,
         n_columns=len(names),
@@ -333,7 +333,7 @@ def _layout(path: Path, sensitivities: Mapping[str, str] | None) -> _Layout:
 
 
 def header_number(
-    header: _Header, key: str, parse: Callable[[str], float]
+    header: Header, key: str, parse: Callable[[str], float]
 ) -> float | None:
     """Value of header entry ``key`` parsed by ``parse``, finite and > 0; None when absent.
 
@@ -352,3 +352,10 @@ def header_number(
     if not np.isfinite(value) or value <= 0:
         raise InputFileError(header.path, f"{key} must be > 0 and finite, got '{text}'", where)
     return value
+
+
+def check_writable_name(name: str, path: Path) -> None:
+    """Refuse a channel name that a CSV column row cannot carry (``ChannelError``)."""
+    if any(c in name for c in ":[]\r\n") or name.strip().lower() in TIME_NAMES:
+        raise ChannelError(name, "cannot be written as a CSV column name (no ':', '[', ']', "
+                           "line breaks, and not 'time' / 't')", path)
