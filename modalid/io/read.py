@@ -37,9 +37,9 @@ from modalid.io.hits import holds_hits, read_hits
 from modalid.io.matlab import read_mat_frf, read_mat_record
 from modalid.io.npy import read_npy_record
 from modalid.io.uff import read_uff_frf, read_uff_record
-from modalid.io.uff.codes import _COHERENCE, _FRF
-from modalid.io.uff.fields import _function, _is_time
-from modalid.io.uff.load import _load
+from modalid.io.uff._codes import COHERENCE_FUNCTION, FRF_FUNCTION
+from modalid.io.uff._fields import function_type, is_time
+from modalid.io.uff._load import load_uff
 from modalid.records import Record
 
 __all__ = ["FRF_SUFFIXES", "RECORD_SUFFIXES", "holds_frf", "read_frf", "read_record",
@@ -221,10 +221,10 @@ def holds_frf(path: str | Path) -> bool:
         return False
     if suffix in _UFF:
         try:
-            sets = _load(path).sets
+            sets = load_uff(path).sets
         except InputFileError:
             return False
-        functions = {_function(s) for s in sets if s["type"] == 58}
-        return bool(functions & {_FRF, _COHERENCE}) and not any(
-            _is_time(s) for s in sets if s["type"] == 58)
+        functions = {function_type(s) for s in sets if s["type"] == 58}
+        return bool(functions & {FRF_FUNCTION, COHERENCE_FUNCTION}) and not any(
+            is_time(s) for s in sets if s["type"] == 58)
     return False

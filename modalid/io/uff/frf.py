@@ -17,37 +17,37 @@ from modalid.io._common import (
     require_file,
     split_number_unit,
 )
-from modalid.io.uff.codes import _COHERENCE, _FORCE_TYPE, _FRF
-from modalid.io.uff.fields import (
-    _describe,
-    _direction,
-    _dof_name,
-    _function,
-    _kind,
-    _label,
-    _pod_length,
-    _positive_token,
-    _refuse_skipped,
-    _tokens,
-    _unit_factors,
-    _unit_of,
-    _unread,
+from modalid.io.uff._codes import COHERENCE_FUNCTION, FORCE_TYPE, FRF_FUNCTION
+from modalid.io.uff._fields import (
+    describe_set,
+    direction_of,
+    dof_name,
+    function_kind,
+    function_type,
+    id_tokens,
+    label_text,
+    pod_length_of,
+    positive_token,
+    refuse_skipped,
+    unit_factors,
+    unit_of,
+    unread_sets,
 )
-from modalid.io.uff.load import _load, _UnitFactors
+from modalid.io.uff._load import UnitFactors, load_uff
 from modalid.records import Channel, Source
 from modalid.units import Quantity, parse_frf_unit, parse_unit
 
 
 def _frf_unit(
-    content: Mapping[str, Any], units: _UnitFactors, where: str
+    content: Mapping[str, Any], units: UnitFactors, where: str
 ) -> tuple[Quantity, Quantity, float]:
     """(output quantity, input quantity, factor to SI) of an FRF set."""
-    numerator = _label(content.get("ordinate_axis_units_lab"))
-    denominator = _label(content.get("orddenom_axis_units_lab"))
+    numerator = label_text(content.get("ordinate_axis_units_lab"))
+    denominator = label_text(content.get("orddenom_axis_units_lab"))
     rsp_rot = abs(int(content.get("rsp_dir", 0) or 0)) >= 4
     ref_rot = abs(int(content.get("ref_dir", 0) or 0)) >= 4
     num_spec = int(content.get("ordinate_spec_data_type", 0) or 0)
-    den_spec = int(content.get("orddenom_spec_data_type", 0) or 0) or _FORCE_TYPE
+    den_spec = int(content.get("orddenom_spec_data_type", 0) or 0) or FORCE_TYPE
     if numerator is not None and denominator is None:
         try:
             parse_unit(numerator)
@@ -57,8 +57,8 @@ def _frf_unit(
             except UnitError as err:
                 raise UnitError(numerator, f"{where}: {err}") from err
             return out_q, in_q, factor
-    out_q, out_f = _unit_of(numerator, num_spec, rsp_rot, units, where)
-    in_q, in_f = _unit_of(denominator, den_spec, ref_rot, units, where)
+    out_q, out_f = unit_of(numerator, num_spec, rsp_rot, units, where)
+    in_q, in_f = unit_of(denominator, den_spec, ref_rot, units, where)
     if not out_q.is_motion or not in_q.is_load:
         raise UnitError(
             numerator or "",
@@ -134,8 +134,8 @@ def _frequency_axis(content: Mapping[str, Any], where: str, path: Path) -> NDArr
     if not np.isfinite(start) or start < 0 or not np.isfinite(step) or step <= 0:
         raise InputFileError(path, f"frequency axis start {start:g} Hz, step {step:g} Hz: "
                              "needs start >= 0 and step > 0", where)
-    tokens = _tokens(content)
-    exact_step = _positive_token(tokens, "df", parse_frequency, path, where)
+    tokens = id_tokens(content)
+    exact_step = positive_token(tokens, "df", parse_frequency, path, where)
     if exact_step is not None:
         if not rate_matches_interval(1.0 / exact_step, step):
             raise InputFileError(path, f"df token {exact_step:g} Hz contradicts {step:g} Hz",
@@ -188,21 +188,22 @@ def read_uff_frf(path: str | Path, *, strict: bool = False) -> FRF:
         Unknown or contradictory units.
     """
     path = require_file(path)
-    sets = _load(path).sets
-    units = _unit_factors(sets, path)
+    sets = load_uff(path).sets
+    units = unit_factors(sets, path)
     sets58 = [(i, s) for i, s in enumerate(sets) if s["type"] == 58]
     if not sets58:
         found = ", ".join(str(s["type"]) for s in sets)
         raise InputFileError(path, f"holds no dataset 58 (datasets found: {found})")
-    frf_sets = [(i, s) for i, s in sets58 if _function(s) == _FRF]
+    frf_sets = [(i, s) for i, s in sets58 if function_type(s) == FRF_FUNCTION]
     if not frf_sets:
         raise InputFileError(
-            path, f"holds no frequency response function (type 4); {_describe(*sets58[0])}",
+            path, f"holds no frequency response function (type 4); {describe_set(*sets58[0])}",
             location=f"set {sets58[0][0]}",
         )
-    skipped = _unread(sets) + [
-        (index, f"dataset 58 {_kind(content)}: not an FRF or coherence")
-        for index, content in sets58 if _function(content) not in (_FRF, _COHERENCE)
+    skipped = unread_sets(sets) + [
+        (index, f"dataset 58 {function_kind(content)}: not an FRF or coherence")
+        for index, content in sets58
+        if function_type(content) not in (FRF_FUNCTION, COHERENCE_FUNCTION)
     ]
 
     pairs: dict[tuple[str, str], tuple[int, NDArray[np.complex128]]] = {}
@@ -214,10 +215,10 @@ def read_uff_frf(path: str | Path, *, strict: bool = False) -> FRF:
     for index, content in frf_sets:
         where = f"set {index}"
         out_q, in_q, factor = _frf_unit(content, units, f"{path} ({where})")
-        tokens = _tokens(content)
-        out_name = tokens.get("response") or _dof_name(content.get("rsp_node"),
+        tokens = id_tokens(content)
+        out_name = tokens.get("response") or dof_name(content.get("rsp_node"),
                                                        content.get("rsp_dir"))
-        in_name = tokens.get("reference") or _dof_name(content.get("ref_node"),
+        in_name = tokens.get("reference") or dof_name(content.get("ref_node"),
                                                        content.get("ref_dir"))
         axis = _frequency_axis(content, where, path)
         if freq is None:
@@ -236,11 +237,11 @@ def read_uff_frf(path: str | Path, *, strict: bool = False) -> FRF:
         forms[index] = FRFQuantity.from_order(int(out_q.derivative_order or 0))
         outputs.setdefault(out_name, Channel(
             out_name, out_q, node=int(content.get("rsp_node", 0) or 0) or None,
-            direction=_direction(content.get("rsp_dir")),
+            direction=direction_of(content.get("rsp_dir")),
         ))
         inputs.setdefault(in_name, Channel(
             in_name, in_q, node=int(content.get("ref_node", 0) or 0) or None,
-            direction=_direction(content.get("ref_dir")),
+            direction=direction_of(content.get("ref_dir")),
         ))
         for key in ("estimator", "n_averages", "window_decay_rate"):
             if key in tokens:
@@ -261,10 +262,10 @@ def read_uff_frf(path: str | Path, *, strict: bool = False) -> FRF:
     coherence, coherence_sets, unused = _read_coherence(sets58, outputs, inputs, freq, path)
     skipped = sorted(skipped + unused)
     if strict:
-        _refuse_skipped(skipped, path)
+        refuse_skipped(skipped, path)
     estimator, n_averages, decay = _frf_tokens(tokens_seen, path)
     used = set(coherence_sets) | {index for index, _ in pairs.values()}
-    pod_length = _pod_length([(i, s) for i, s in sets58 if i in used], sets, path)
+    pod_length = pod_length_of([(i, s) for i, s in sets58 if i in used], sets, path)
     return FRF(
         freq=freq,
         values=values,
@@ -318,11 +319,11 @@ def _read_coherence(
     rows: dict[str, tuple[int, NDArray[np.float64]]] = {}
     unused: list[tuple[int, str]] = []
     for index, content in sets58:
-        if _function(content) != _COHERENCE:
+        if function_type(content) != COHERENCE_FUNCTION:
             continue
         where = f"set {index}"
-        tokens = _tokens(content)
-        name = tokens.get("response") or _dof_name(content.get("rsp_node"),
+        tokens = id_tokens(content)
+        name = tokens.get("response") or dof_name(content.get("rsp_node"),
                                                    content.get("rsp_dir"))
         multiple = tokens.get("coherence") == "multiple"
         if name not in outputs or (len(inputs) > 1 and not multiple):

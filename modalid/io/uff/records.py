@@ -18,27 +18,27 @@ from modalid.io._common import (
     snap_rate,
     to_si,
 )
-from modalid.io.uff.codes import _FRF
-from modalid.io.uff.fields import (
-    _agreeing,
-    _describe,
-    _direction,
-    _dof_name,
-    _even_axis,
-    _function,
-    _is_time,
-    _kind,
-    _label,
-    _names,
-    _pod_length,
-    _positive_token,
-    _refuse_skipped,
-    _tokens,
-    _unit_factors,
-    _unit_of,
-    _unread,
+from modalid.io.uff._codes import FRF_FUNCTION
+from modalid.io.uff._fields import (
+    agreeing_value,
+    channel_names,
+    describe_set,
+    direction_of,
+    dof_name,
+    even_axis,
+    function_kind,
+    function_type,
+    id_tokens,
+    is_time,
+    label_text,
+    pod_length_of,
+    positive_token,
+    refuse_skipped,
+    unit_factors,
+    unit_of,
+    unread_sets,
 )
-from modalid.io.uff.load import _load, _UnitFactors
+from modalid.io.uff._load import UnitFactors, load_uff
 from modalid.records import Channel, Record, Source
 
 
@@ -84,31 +84,33 @@ def read_uff_record(
         Unknown or contradictory units.
     """
     path = require_file(path)
-    content = _load(path)
+    content = load_uff(path)
     sets = content.sets
-    units = _unit_factors(sets, path)
+    units = unit_factors(sets, path)
     sets58 = [(i, s) for i, s in enumerate(sets) if s["type"] == 58]
     if not sets58:
         found = ", ".join(str(s["type"]) for s in sets)
         raise InputFileError(path, f"holds no dataset 58 (datasets found: {found})")
-    series = [(i, s) for i, s in sets58 if _is_time(s)]
-    skipped = sorted(_unread(sets) + [
-        (i, f"dataset 58 {_kind(s)}: not a time response") for i, s in sets58 if not _is_time(s)
+    series = [(i, s) for i, s in sets58 if is_time(s)]
+    skipped = sorted(unread_sets(sets) + [
+        (i, f"dataset 58 {function_kind(s)}: not a time response")
+        for i, s in sets58 if not is_time(s)
     ])
     if not series:
         raise InputFileError(
             path,
-            f"holds no time response (function type 1); {_describe(*sets58[0])}"
-            + ("; read FRFs with read_uff_frf" if _function(sets58[0][1]) == _FRF else ""),
+            f"holds no time response (function type 1); {describe_set(*sets58[0])}"
+            + ("; read FRFs with read_uff_frf"
+               if function_type(sets58[0][1]) == FRF_FUNCTION else ""),
             location=f"set {sets58[0][0]}",
         )
     if strict:
-        _refuse_skipped(skipped, path)
+        refuse_skipped(skipped, path)
 
     indices = [i for i, _ in series]
-    names = _names(
-        [_label(s.get("id1")) for _, s in series],
-        [_dof_name(s.get("rsp_node"), s.get("rsp_dir")) for _, s in series],
+    names = channel_names(
+        [label_text(s.get("id1")) for _, s in series],
+        [dof_name(s.get("rsp_node"), s.get("rsp_dir")) for _, s in series],
         indices,
     )
     fs = _record_rate(series, path)
@@ -139,7 +141,7 @@ def read_uff_record(
         samples=np.vstack(rows),
         fs=fs,
         channels=tuple(described),
-        pod_length=_pod_length(series, sets, path),
+        pod_length=pod_length_of(series, sets, path),
         source=Source.from_file(path, datasets=tuple(indices), skipped=tuple(skipped)),
         metadata=metadata,
     )
@@ -148,7 +150,7 @@ def read_uff_record(
 def _record_rate(series: Sequence[tuple[int, Mapping[str, Any]]], path: Path) -> float:
     """Common sampling rate of the time sets [Hz]; InputFileError when they differ."""
     first_index, first = series[0]
-    start, dt = _even_axis(first, f"set {first_index}", path)
+    start, dt = even_axis(first, f"set {first_index}", path)
     length = len(first["data"])
     if length < 2:
         raise InputFileError(path, f"a record needs at least two samples, the set holds "
@@ -156,7 +158,7 @@ def _record_rate(series: Sequence[tuple[int, Mapping[str, Any]]], path: Path) ->
     tokens: dict[str, float] = {}
     for index, content in series:
         where = f"set {index}"
-        other_start, other_dt = _even_axis(content, where, path)
+        other_start, other_dt = even_axis(content, where, path)
         if not np.isclose(other_dt, dt, rtol=1e-9, atol=0.0) or len(content["data"]) != length:
             raise InputFileError(
                 path,
@@ -169,10 +171,10 @@ def _record_rate(series: Sequence[tuple[int, Mapping[str, Any]]], path: Path) ->
             raise InputFileError(
                 path, f"starts at {other_start:g} s, set {first_index} at {start:g} s", where
             )
-        token = _positive_token(_tokens(content), "fs", parse_frequency, path, where)
+        token = positive_token(id_tokens(content), "fs", parse_frequency, path, where)
         if token is not None:
             tokens[where] = token
-    fs = _agreeing(tokens, "fs", path)
+    fs = agreeing_value(tokens, "fs", path)
     if fs is None:
         return snap_rate(dt)
     if not rate_matches_interval(fs, dt):
@@ -187,7 +189,7 @@ def _time_channel(
     name: str,
     index: int,
     content: Mapping[str, Any],
-    units: _UnitFactors,
+    units: UnitFactors,
     sensitivities: Mapping[str, str],
     path: Path,
 ) -> tuple[Channel, NDArray[np.float64]]:
@@ -205,21 +207,21 @@ def _time_channel(
             path,
         )
     code = int(content.get("rsp_dir", 0) or 0)
-    quantity, factor = _unit_of(
-        _label(content.get("ordinate_axis_units_lab")),
+    quantity, factor = unit_of(
+        label_text(content.get("ordinate_axis_units_lab")),
         int(content.get("ordinate_spec_data_type", 0) or 0),
         abs(code) >= 4,
         units,
         where,
     )
-    sensitivity = sensitivities.get(name, _tokens(content).get("sensitivity"))
+    sensitivity = sensitivities.get(name, id_tokens(content).get("sensitivity"))
     quantity, factor, applied = resolve_voltage(name, quantity, factor, sensitivity, path)
     channel = Channel(
         name=name,
         quantity=quantity,
         sensitivity=applied,
         node=int(content.get("rsp_node", 0) or 0) or None,
-        direction=_direction(code),
+        direction=direction_of(code),
     )
     return channel, to_si(data[np.newaxis, :], np.array([factor]), [name], path)[0]
 

@@ -20,24 +20,24 @@ from modalid.io._common import (
     source_files,
 )
 from modalid.io.atomic import atomic_write
-from modalid.io.uff.codes import (
-    _ABSCISSA_FREQUENCY,
-    _ABSCISSA_TIME,
-    _COHERENCE,
-    _FRF,
-    _ID_WIDTH,
-    _QUANTITY_SPEC,
-    _SI_UNITS_164,
-    _TIME,
+from modalid.io.uff._codes import (
+    ABSCISSA_FREQUENCY,
+    ABSCISSA_TIME,
+    COHERENCE_FUNCTION,
+    FRF_FUNCTION,
+    ID_WIDTH,
+    QUANTITY_SPEC,
+    SI_UNITS_164,
+    TIME_FUNCTION,
 )
-from modalid.io.uff.load import _innermost
+from modalid.io.uff._load import innermost_message
 from modalid.records import Channel, Record
 from modalid.units import si_unit
 
 
 def _id_line(text: str, what: str) -> str:
     text = text or "NONE"
-    if len(text) > _ID_WIDTH or "\n" in text or "\r" in text:
+    if len(text) > ID_WIDTH or "\n" in text or "\r" in text:
         raise ChannelError(what, f"does not fit a UFF ID line (80 characters): '{text}'")
     return text
 
@@ -56,7 +56,7 @@ def _direction_code(channel: Channel) -> int:
 
 def _ordinate_fields(channel: Channel, prefix: str) -> dict[str, Any]:
     return {
-        f"{prefix}_spec_data_type": _QUANTITY_SPEC.get(channel.quantity, 0),
+        f"{prefix}_spec_data_type": QUANTITY_SPEC.get(channel.quantity, 0),
         f"{prefix}_axis_lab": channel.quantity.value[:20],
         f"{prefix}_axis_units_lab": si_unit(channel.quantity),
     }
@@ -111,7 +111,7 @@ def _write_sets(target: Path, sets: Sequence[dict[str, Any]], path: Path) -> Non
                 writer.write_sets(content, mode="add")
         except Exception as err:  # pyuff raises bare Exception
             raise OutputPathError(
-                f"{path}: pyuff cannot write set {index}: {_innermost(err)}"
+                f"{path}: pyuff cannot write set {index}: {innermost_message(err)}"
             ) from err
 
 
@@ -152,7 +152,7 @@ def write_uff_record(
     pod_token = "NONE" if record.pod_length is None else format_tokens(
         {"pod_length": f"{record.pod_length!r} m"}
     )
-    sets: list[dict[str, Any]] = [dict(_SI_UNITS_164)]
+    sets: list[dict[str, Any]] = [dict(SI_UNITS_164)]
     dt = 1.0 / record.fs
     time = np.arange(record.n_samples) * dt
     for row, channel in enumerate(record.channels):
@@ -166,13 +166,13 @@ def write_uff_record(
             {"sensitivity": format_sensitivity(channel.quantity, channel.sensitivity)}
         )
         sets.append(_set58(
-            binary=binary, func_type=_TIME, func_id=row + 1,
+            binary=binary, func_type=TIME_FUNCTION, func_id=row + 1,
             ids=[_id_line(channel.name, channel.name), fs_token, "NONE", pod_token,
                  _id_line(sensitivity, channel.name)],
             response=(channel.node or 0, _direction_code(channel)),
             reference=(0, 0),
             data=data, x=time, even=True,
-            abscissa=(_ABSCISSA_TIME, "Time", "s"),
+            abscissa=(ABSCISSA_TIME, "Time", "s"),
             ordinate=_ordinate_fields(channel, "ordinate"),
             denominator=None,
         ))
@@ -237,14 +237,14 @@ def write_uff_frf(
                                "(no ';' or '=')", path)
     dofs_out = [(ch.node or o + 1, _direction_code(ch)) for o, ch in enumerate(frf.outputs)]
     dofs_in = [(ch.node or 101 + i, _direction_code(ch)) for i, ch in enumerate(frf.inputs)]
-    abscissa = (_ABSCISSA_FREQUENCY, "Frequency", "Hz")
-    sets: list[dict[str, Any]] = [dict(_SI_UNITS_164)]
+    abscissa = (ABSCISSA_FREQUENCY, "Frequency", "Hz")
+    sets: list[dict[str, Any]] = [dict(SI_UNITS_164)]
     for o, out in enumerate(frf.outputs):
         for i, inp in enumerate(frf.inputs):
             description = f"{frf.estimator} {frf.quantity.value} {out.name}/{inp.name}"
             sets.append(_set58(
-                binary=binary, func_type=_FRF, func_id=len(sets),
-                ids=[description[:_ID_WIDTH],
+                binary=binary, func_type=FRF_FUNCTION, func_id=len(sets),
+                ids=[description[:ID_WIDTH],
                      _id_line(format_tokens({"response": out.name, "reference": inp.name}),
                               out.name),
                      id3, id4, id5],
@@ -262,8 +262,8 @@ def write_uff_frf(
             else:
                 tokens["coherence"] = "multiple"
             sets.append(_set58(
-                binary=binary, func_type=_COHERENCE, func_id=len(sets),
-                ids=[f"coherence {out.name}"[:_ID_WIDTH],
+                binary=binary, func_type=COHERENCE_FUNCTION, func_id=len(sets),
+                ids=[f"coherence {out.name}"[:ID_WIDTH],
                      _id_line(format_tokens(tokens), out.name), id3, id4, id5],
                 response=dofs_out[o],
                 reference=dofs_in[0] if frf.n_inputs == 1 else (0, 0),

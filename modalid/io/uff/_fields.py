@@ -14,18 +14,18 @@ from modalid.io._common import (
     parse_tokens,
     parse_value,
 )
-from modalid.io.uff.codes import (
-    _ABSCISSA_TIME,
-    _FUNCTION_NAMES,
-    _SPEC_EXPONENTS,
-    _SPEC_QUANTITY,
-    _TIME,
+from modalid.io.uff._codes import (
+    ABSCISSA_TIME,
+    FUNCTION_NAMES,
+    SPEC_EXPONENTS,
+    SPEC_QUANTITY,
+    TIME_FUNCTION,
 )
-from modalid.io.uff.load import READ_TYPES, _UnitFactors
+from modalid.io.uff._load import READ_TYPES, UnitFactors
 from modalid.units import Quantity, parse_unit
 
 
-def _unread(sets: Sequence[Mapping[str, Any]]) -> list[tuple[int, str]]:
+def unread_sets(sets: Sequence[Mapping[str, Any]]) -> list[tuple[int, str]]:
     """(index, reason) of every set of a dataset type this package does not read."""
     return [
         (index, f"dataset {content['type']}: not read (modalid reads datasets "
@@ -34,7 +34,7 @@ def _unread(sets: Sequence[Mapping[str, Any]]) -> list[tuple[int, str]]:
     ]
 
 
-def _refuse_skipped(skipped: Sequence[tuple[int, str]], path: Path) -> None:
+def refuse_skipped(skipped: Sequence[tuple[int, str]], path: Path) -> None:
     """The error of ``strict=True``: InputFileError naming the first skipped set."""
     if skipped:
         index, reason = skipped[0]
@@ -43,7 +43,7 @@ def _refuse_skipped(skipped: Sequence[tuple[int, str]], path: Path) -> None:
                              f"set {index}")
 
 
-def _positive_token(
+def positive_token(
     tokens: Mapping[str, str], key: str, parse: Callable[[str], float], path: Path, where: str
 ) -> float | None:
     """Token ``key`` parsed by ``parse``: finite and > 0; None when absent."""
@@ -58,19 +58,19 @@ def _positive_token(
     return value
 
 
-def _label(value: object) -> str | None:
+def label_text(value: object) -> str | None:
     text = str(value or "").strip()
     return None if not text or text.upper() == "NONE" else text
 
 
-def _tokens(content: Mapping[str, Any]) -> dict[str, str]:
+def id_tokens(content: Mapping[str, Any]) -> dict[str, str]:
     tokens: dict[str, str] = {}
     for key in ("id2", "id3", "id4", "id5"):
         tokens.update(parse_tokens(str(content.get(key, ""))))
     return tokens
 
 
-def _unit_factors(sets: Sequence[Mapping[str, Any]], path: Path) -> _UnitFactors:
+def unit_factors(sets: Sequence[Mapping[str, Any]], path: Path) -> UnitFactors:
     try:
         found = {
             (float(s["length"]), float(s["force"])) for s in sets if s["type"] == 164
@@ -81,31 +81,31 @@ def _unit_factors(sets: Sequence[Mapping[str, Any]], path: Path) -> _UnitFactors
     if len(found) > 1:
         raise InputFileError(path, f"datasets 164 disagree on the unit factors: {sorted(found)}")
     if not found:
-        return _UnitFactors()
+        return UnitFactors()
     length, force = found.pop()
     if not (np.isfinite(length) and np.isfinite(force)) or length <= 0 or force <= 0:
         raise InputFileError(path, f"dataset 164 has unusable factors {length}, {force}")
-    return _UnitFactors(length, force)
+    return UnitFactors(length, force)
 
 
-def _direction(code: object) -> str | None:
+def direction_of(code: object) -> str | None:
     return DIRECTIONS.get(int(code or 0))
 
 
-def _dof_name(node: object, code: object) -> str:
-    return f"{int(node or 0)}{_direction(code) or ''}"
+def dof_name(node: object, code: object) -> str:
+    return f"{int(node or 0)}{direction_of(code) or ''}"
 
 
 def _spec_quantity(spec: int, rotational: bool) -> Quantity | None:
-    pair = _SPEC_QUANTITY.get(spec)
+    pair = SPEC_QUANTITY.get(spec)
     return None if pair is None else pair[int(rotational)]
 
 
-def _unit_of(
+def unit_of(
     label: str | None,
     spec: int,
     rotational: bool,
-    units: _UnitFactors,
+    units: UnitFactors,
     where: str,
 ) -> tuple[Quantity, float]:
     """Quantity and factor to SI of one axis, from its units label or its specific type."""
@@ -115,7 +115,7 @@ def _unit_of(
             quantity, factor = parse_unit(label)
         except UnitError as err:
             raise UnitError(label, f"{where}: {err}") from err
-        allowed = (*_SPEC_QUANTITY.get(spec, ()), Quantity.VOLTAGE)  # scalar DOFs: either
+        allowed = (*SPEC_QUANTITY.get(spec, ()), Quantity.VOLTAGE)  # scalar DOFs: either
         if expected is not None and quantity not in allowed:
             raise UnitError(
                 label,
@@ -128,11 +128,11 @@ def _unit_of(
         raise UnitError(
             "", f"{where}: no units label and specific data type {spec} is not a motion or force"
         )
-    length_exp, force_exp = _SPEC_EXPONENTS[spec][int(rotational)]
+    length_exp, force_exp = SPEC_EXPONENTS[spec][int(rotational)]
     return expected, 1.0 / (units.length**length_exp * units.force**force_exp)
 
 
-def _agreeing(values: Mapping[str, float], what: str, path: Path) -> float | None:
+def agreeing_value(values: Mapping[str, float], what: str, path: Path) -> float | None:
     """The one value all places agree on (rtol 1e-9), None when there is none."""
     if not values:
         return None
@@ -146,47 +146,47 @@ def _agreeing(values: Mapping[str, float], what: str, path: Path) -> float | Non
     return first
 
 
-def _pod_length(
+def pod_length_of(
     sets: Sequence[tuple[int, Mapping[str, Any]]], all_sets: Sequence[Mapping[str, Any]],
     path: Path,
 ) -> float | None:
     found: dict[str, float] = {}
-    places = [(f"set {i}", _tokens(s)) for i, s in sets]
+    places = [(f"set {i}", id_tokens(s)) for i, s in sets]
     places += [
         (f"set {i}", parse_tokens(str(s.get("description", ""))))
         for i, s in enumerate(all_sets) if s["type"] == 151
     ]
     for where, tokens in places:
-        value = _positive_token(
+        value = positive_token(
             tokens, "pod_length", lambda text: parse_value(text, Quantity.DISPLACEMENT), path,
             where,
         )
         if value is not None:
             found[where] = value
-    return _agreeing(found, "pod_length", path)
+    return agreeing_value(found, "pod_length", path)
 
 
-def _function(content: Mapping[str, Any]) -> int:
+def function_type(content: Mapping[str, Any]) -> int:
     return int(content.get("func_type", 0))
 
 
-def _is_time(content: Mapping[str, Any]) -> bool:
-    func = _function(content)
-    return func == _TIME or (
-        func == 0 and int(content.get("abscissa_spec_data_type", 0)) == _ABSCISSA_TIME
+def is_time(content: Mapping[str, Any]) -> bool:
+    func = function_type(content)
+    return func == TIME_FUNCTION or (
+        func == 0 and int(content.get("abscissa_spec_data_type", 0)) == ABSCISSA_TIME
     )
 
 
-def _describe(index: int, content: Mapping[str, Any]) -> str:
-    return f"set {index}: {_kind(content)}"
+def describe_set(index: int, content: Mapping[str, Any]) -> str:
+    return f"set {index}: {function_kind(content)}"
 
 
-def _kind(content: Mapping[str, Any]) -> str:
-    func = _function(content)
-    return f"{_FUNCTION_NAMES.get(func, 'function')} (function type {func})"
+def function_kind(content: Mapping[str, Any]) -> str:
+    func = function_type(content)
+    return f"{FUNCTION_NAMES.get(func, 'function')} (function type {func})"
 
 
-def _even_axis(content: Mapping[str, Any], where: str, path: Path) -> tuple[float, float]:
+def even_axis(content: Mapping[str, Any], where: str, path: Path) -> tuple[float, float]:
     """(start, increment > 0) of an evenly spaced abscissa; uneven but uniform axes accepted."""
     if int(content.get("abscissa_spacing", 1)) == 1:
         start, step = float(content["abscissa_min"]), float(content["abscissa_inc"])
@@ -205,7 +205,7 @@ def _even_axis(content: Mapping[str, Any], where: str, path: Path) -> tuple[floa
     return float(x[0]), float(step)
 
 
-def _names(
+def channel_names(
     candidates: Sequence[str | None], fallbacks: Sequence[str], indices: Sequence[int]
 ) -> list[str]:
     """Candidates when all are set and distinct, else fallbacks made unique by set index."""

@@ -19,7 +19,7 @@ logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class _UnitFactors:
+class UnitFactors:
     """Dataset 164 factors: a file value divided by these is SI."""
 
     length: float = 1.0
@@ -32,7 +32,7 @@ class _UffContent:
     normalised: bool
 
 
-def _innermost(err: BaseException) -> str:
+def innermost_message(err: BaseException) -> str:
     """The message of the deepest cause / context of ``err`` (pyuff chains bare Exceptions)."""
     messages = []
     current: BaseException | None = err
@@ -55,7 +55,8 @@ def _read_with_pyuff(file: Path, report: Path) -> tuple[dict[str, Any], ...]:
         n_sets = int(uff.get_n_sets())
         types = [int(t) for t in uff.get_set_types()] if n_sets else []
     except Exception as err:  # pyuff raises bare Exception
-        raise InputFileError(report, f"pyuff cannot index the file: {_innermost(err)}") from err
+        raise InputFileError(
+            report, f"pyuff cannot index the file: {innermost_message(err)}") from err
     if n_sets == 0:
         raise InputFileError(report, "no UFF datasets found (no '    -1' delimited blocks)")
     if not raw.rstrip().endswith(b"-1"):
@@ -97,7 +98,7 @@ def _read_with_pyuff(file: Path, report: Path) -> tuple[dict[str, Any], ...]:
             content = uff.read_sets(index)
         except Exception as err:  # pyuff raises bare Exception
             raise InputFileError(
-                report, f"cannot read dataset {set_type}: {_innermost(err)}", f"set {index}"
+                report, f"cannot read dataset {set_type}: {innermost_message(err)}", f"set {index}"
             ) from err
         if set_type == 58:
             _check_fields(content, report, index)
@@ -155,7 +156,7 @@ def _normalised_bytes(raw: bytes) -> bytes:
     return re.sub(rb"(?m)^[ \t]*-1[ \t]*(\r?)$", rb"    -1\1", text)
 
 
-def _load(path: Path) -> _UffContent:
+def load_uff(path: Path) -> _UffContent:
     """Sets of ``path``; on failure, retried once on a normalised temporary copy."""
     try:
         return _UffContent(_read_with_pyuff(path, path), normalised=False)
