@@ -22,10 +22,10 @@ import numpy as np
 
 from modalid.errors import InputFileError
 from modalid.io._common import load_sidecar, parse_frequency, require_file, sidecar_of
+from modalid.io._npy_common import npy_header, sidecar_channel, sidecar_value
 from modalid.io._schema import NPY_CHANNEL, NPY_SIDECAR, Key, check_metadata, check_table, one_of
 from modalid.io.matlab import holds_hits as _mat_holds_hits
 from modalid.io.matlab import read_mat_hits
-from modalid.io.npy import _channel, _npy_header, _sidecar_value
 from modalid.records import Record, Source
 
 __all__ = ["HITS_SIDECAR", "holds_hits", "read_hits", "write_npy_hits"]
@@ -41,7 +41,7 @@ def holds_hits(path: str | Path) -> bool:
         return False
     if suffix == ".npy":
         try:
-            return len(_npy_header(path)[0]) == 3
+            return len(npy_header(path)[0]) == 3
         except InputFileError:
             return False
     if suffix == ".mat":
@@ -64,7 +64,7 @@ def read_hits(path: str | Path) -> list[Record]:
     path = require_file(path)
     if path.suffix.lower() == ".mat":
         return read_mat_hits(path)
-    shape, _, _ = _npy_header(path)
+    shape, _, _ = npy_header(path)
     side_path = sidecar_of(path)
     if side_path is None:
         raise InputFileError(path, f"no sidecar {path.name}.json describing fs and the "
@@ -79,8 +79,8 @@ def read_hits(path: str | Path) -> list[Record]:
     if len(shape) != 3 or shape[1] != len(side["channels"]):
         raise InputFileError(path, f"array {shape} is not (hits, channels, samples) with "
                              f"{len(side['channels'])} channels (the sidecar's)")
-    fs = _sidecar_value(side, "fs", parse_frequency, side_path)
-    made = [_channel(i, spec, {}, side_path) for i, spec in enumerate(side["channels"])]
+    fs = sidecar_value(side, "fs", parse_frequency, side_path)
+    made = [sidecar_channel(i, spec, {}, side_path) for i, spec in enumerate(side["channels"])]
     channels = tuple(channel for channel, _ in made)
     factors = np.array([factor for _, factor in made])[:, np.newaxis]
     array = np.load(path, mmap_mode="r")

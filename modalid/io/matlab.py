@@ -48,6 +48,7 @@ from modalid.io._common import (
     require_file,
     sidecar_of,
 )
+from modalid.io._npy_common import sidecar_channel
 from modalid.io._schema import (
     NPY_CHANNEL,
     Key,
@@ -59,7 +60,6 @@ from modalid.io._schema import (
     non_empty,
     positive,
 )
-from modalid.io.npy import _channel
 from modalid.records import Channel, Record, Source
 from modalid.units import parse_frf_unit
 
@@ -217,7 +217,7 @@ def read_mat_record(path: str | Path, *, variables: Sequence[str] | None = None,
     fs = _rate(side, content, side_path or path)
     rows, channels = [], []
     for index, spec in enumerate(specs):
-        channel, factor = _channel(index, spec, {}, side_path or path)
+        channel, factor = sidecar_channel(index, spec, {}, side_path or path)
         vector = _vector(content, spec.get("variable", spec["name"]), path)
         rows.append(vector.astype(float) * factor)
         channels.append(channel)
@@ -243,7 +243,7 @@ def read_mat_hits(path: str | Path, *, strict: bool = False) -> list[Record]:
                              f"{'x'.join(map(str, array.shape))}; hits are (hits, channels, "
                              f"samples) with {len(specs)} channels (the sidecar's)")
     fs = _rate(side, content, side_path or path)
-    made = [_channel(i, spec, {}, side_path or path) for i, spec in enumerate(specs)]
+    made = [sidecar_channel(i, spec, {}, side_path or path) for i, spec in enumerate(specs)]
     factors = np.array([factor for _, factor in made])[:, np.newaxis]
     channels = tuple(channel for channel, _ in made)
     source = Source.from_file(path)

@@ -40,15 +40,14 @@ are that read-only memory map when the file is float64 in SI units (what
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
-from tokenize import TokenError
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from modalid.errors import ChannelError, InputFileError, UnitError
+from modalid.errors import ChannelError, InputFileError
 from modalid.io._common import (
     check_finite,
     format_sensitivity,
@@ -56,93 +55,21 @@ from modalid.io._common import (
     parse_frequency,
     parse_value,
     require_file,
-    resolve_voltage,
     sidecar_of,
     sidecar_path,
     source_files,
     to_si,
 )
-from modalid.io._schema import canonical_direction, check_npy_sidecar
+from modalid.io._npy_common import npy_header, sidecar_channel, sidecar_value
+from modalid.io._schema import check_npy_sidecar
 from modalid.io.atomic import atomic_write, atomic_write_text
 from modalid.records import Channel, Record, RecordLike, Source
-from modalid.units import Quantity, parse_unit
+from modalid.units import Quantity
 
 __all__ = ["NpyStream", "read_npy_record", "write_npy_record"]
 
 Layout = Literal["channels_first", "samples_first"]
 _BLOCK = 1 << 16
-
-
-def _channel(
-    index: int, spec: Mapping[str, Any], sensitivities: Mapping[str, str], path: Path
-) -> tuple[Channel, float]:
-    """Channel ``index`` of a sidecar already checked against its schema."""
-    name = spec["name"]
-    where = f"key 'channels[{index}]'"
-    try:
-        quantity, factor = parse_unit(spec["unit"])
-    except UnitError as err:
-        raise UnitError(err.unit, f"{path} ({where}): channel '{name}': {err}") from err
-    sensitivity = sensitivities.get(name, spec.get("sensitivity"))
-    quantity, factor, applied = resolve_voltage(name, quantity, factor, sensitivity, path)
-    declared = spec.get("quantity")
-    if declared is not None and declared.lower() != quantity.value:
-        raise UnitError(spec["unit"], f"{path} ({where}): channel '{name}': unit "
-                        f"'{spec['unit']}' gives {quantity.value}, 'quantity' says {declared}")
-    label = spec.get("direction")
-    channel = Channel(name, quantity, sensitivity=applied, node=spec.get("node"),
-                      direction=None if label is None else canonical_direction(label))
-    return channel, factor
-
-
-def _sidecar_value(
-    side: Mapping[str, Any], key: str, parse: Callable[[str], float], path: Path
-) -> float | None:
-    """A positive finite number (or text with a unit) of the sidecar, parsed by ``parse``."""
-    if key not in side:
-        return None
-    try:
-        value = parse(str(side[key]))
-    except UnitError as err:
-        raise UnitError(err.unit, f"{path} (key '{key}'): {err}") from err
-    except ValueError as err:
-        raise InputFileError(path, f"bad value: {err}", f"key '{key}'") from err
-    if not np.isfinite(value) or value <= 0:
-        raise InputFileError(path, f"must be > 0 and finite, got {side[key]!r}", f"key '{key}'")
-    return value
-
-
-def _npy_header(path: Path) -> tuple[tuple[int, ...], bool, np.dtype[Any]]:
-    """Shape, Fortran order and dtype of an ``.npy`` file whose header is checked for sense.
-
-    Raises InputFileError naming the file when the magic string or header is unreadable, the
-    shape has a negative entry, or the data after the header is not exactly what the header
-    announces (more bytes would be silently dropped by a memory map, fewer are truncation).
-    """
-    size = path.stat().st_size
-    if size == 0:
-        raise InputFileError(path, "empty file (not an .npy array)")
-    try:
-        with open(path, "rb") as handle:
-            version = np.lib.format.read_magic(handle)
-            reader = (np.lib.format.read_array_header_1_0 if version == (1, 0)
-                      else np.lib.format.read_array_header_2_0)
-            shape, fortran, dtype = reader(handle)
-            offset = handle.tell()
-    except (ValueError, EOFError, OverflowError, SyntaxError, TypeError, TokenError) as err:
-        raise InputFileError(path, f"not a readable .npy array: {type(err).__name__}: "
-                             f"{err}") from err
-    if any(n < 0 for n in shape):
-        raise InputFileError(path, f"header shape {shape} has a negative length")
-    if dtype.hasobject:
-        raise InputFileError(path, f"samples must be real numbers, not {dtype}")
-    expected = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
-    if size - offset != expected:
-        raise InputFileError(
-            path, f"header shape {shape} of {dtype} needs {expected} data bytes, the file "
-            f"holds {size - offset} (truncated, or samples the header does not announce)",
-        )
-    return shape, fortran, dtype
 
 
 class NpyStream:
@@ -177,7 +104,8 @@ class NpyStream:
         check_npy_sidecar(side, side_path)
         sensitivities = dict(sensitivities or {})
         specs = side["channels"]
-        described = [_channel(i, spec, sensitivities, side_path) for i, spec in enumerate(specs)]
+        described = [sidecar_channel(i, spec, sensitivities, side_path)
+                     for i, spec in enumerate(specs)]
         names = [ch.name for ch, _ in described]
         for name in names:
             if names.count(name) > 1:
@@ -188,15 +116,15 @@ class NpyStream:
                                    self._path)
         self._channels = tuple(ch for ch, _ in described)
         self._factors = np.array([f for _, f in described], dtype=np.float64)
-        fs = _sidecar_value(side, "fs", parse_frequency, side_path)
+        fs = sidecar_value(side, "fs", parse_frequency, side_path)
         assert fs is not None  # required by the schema
         self._fs = fs
-        self._pod_length = _sidecar_value(
+        self._pod_length = sidecar_value(
             side, "pod_length",
             lambda text: parse_value(text, Quantity.DISPLACEMENT, default_unit="m"), side_path,
         )
         self._metadata = dict(side.get("metadata", {}))
-        _npy_header(self._path)
+        npy_header(self._path)
         try:
             array = np.load(self._path, mmap_mode="r", allow_pickle=False)
         except (OSError, ValueError) as err:
