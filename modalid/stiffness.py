@@ -36,7 +36,8 @@ from modalid._validate import require_positive
 from modalid.errors import ChannelError, FitError
 from modalid.frf import FRF, FRFQuantity
 from modalid.identify import _modal
-from modalid.identify.sdof import ModeEstimate, json_float, select_pair
+from modalid.identify._common import json_float, select_pair
+from modalid.identify.sdof import ModeEstimate
 from modalid.units import Quantity
 
 __all__ = [

@@ -63,7 +63,8 @@ from numpy.typing import ArrayLike, NDArray
 from modalid.errors import ChannelError, FitError
 from modalid.frf import FRF, FRFQuantity
 from modalid.identify import _gates, _lscf, _modal
-from modalid.identify.sdof import ModeEstimate, _model_frf, band_lines, check_form, json_float
+from modalid.identify._common import band_lines, check_form, json_float, model_frf
+from modalid.identify.sdof import ModeEstimate
 from modalid.identify.stabilization import (
     F_TOL,
     MAC_MIN,
@@ -269,8 +270,8 @@ class ModalFit:
         if np.any(freq <= 0):
             raise ValueError("synthesize needs frequencies > 0 Hz (lower residual)")
         values = self.receptance(freq, windowed=windowed) * (2j * np.pi * freq) ** form.order
-        return _model_frf(freq, values, form, self.outputs, self.inputs,
-                          self.window_decay_rate if windowed else 0.0, self.method)
+        return model_frf(freq, values, form, self.outputs, self.inputs,
+                         self.window_decay_rate if windowed else 0.0, self.method)
 
     def synthesis_error_of(self, frf: FRF) -> float:
         """``||H - H_fit|| / ||H||`` of this model against ``frf`` over this fit's band."""

@@ -77,11 +77,17 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from modalid.errors import ChannelError, FitError
+from modalid.errors import FitError
 from modalid.frf import FRF, FRFQuantity
 from modalid.identify import _gates, _modal
-from modalid.records import Channel, Source
-from modalid.units import Quantity
+from modalid.identify._common import (
+    MIN_LINES,
+    band_lines,
+    json_float,
+    model_frf,
+    select_pair,
+)
+from modalid.records import Channel
 
 __all__ = [
     "MIN_LINES",
@@ -95,8 +101,6 @@ __all__ = [
 ]
 
 SdofMethod = Literal["sdof", "circle", "halfpower", "peak"]
-
-MIN_LINES = 8  # fewest frequency lines a band must hold for any fit
 
 _UNITS: Mapping[str, str] = MappingProxyType(
     {
@@ -304,8 +308,8 @@ class ModeEstimate:
         if self.lower_residual and form.order == 2:
             values = np.where(freq == 0, self.lower_residual, values)
         values = np.where(np.isfinite(values), values, 0.0)
-        return _model_frf(freq, values[None, None, :], form, (self.output,), (self.input,),
-                          self.window_decay_rate if windowed else 0.0, self.method)
+        return model_frf(freq, values[None, None, :], form, (self.output,), (self.input,),
+                         self.window_decay_rate if windowed else 0.0, self.method)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready entry; units in :attr:`UNITS`; an unknown deviation (NaN) is None."""
@@ -341,11 +345,6 @@ class ModeEstimate:
 _REPEAT_KEYS = ("f_n_std_noise", "zeta_std_noise", "f_n_std_repeats", "zeta_std_repeats")
 
 
-def json_float(value: float) -> float | None:
-    """``value`` as a float, or None when it is NaN or infinite (JSON has no NaN)."""
-    return float(value) if np.isfinite(value) else None
-
-
 def _receptance(
     omega: NDArray[np.float64], omega_n: float, zeta: float, a: complex, upper: complex,
     lower: complex, decay_rate: float,
@@ -358,102 +357,6 @@ def _receptance(
         mode = residue / (jw - lam) + residue.conjugate() / (jw - lam.conjugate())
         extra = upper - lower / omega**2 if lower else upper
     return np.asarray(mode + extra, dtype=complex)
-
-
-def _model_frf(
-    freq: NDArray[np.float64], values: NDArray[np.complex128], form: FRFQuantity,
-    outputs: tuple[Channel, ...], inputs: tuple[Channel, ...], decay_rate: float, method: str,
-) -> FRF:
-    motions = [_motion_channel(ch, form) for ch in outputs]
-    return FRF(
-        freq=freq, values=values, quantity=form, outputs=tuple(motions), inputs=inputs,
-        estimator="model", window_decay_rate=decay_rate,
-        source=Source(settings={"model": f"modalid.identify ({method})"}),
-    )
-
-
-def _motion_channel(channel: Channel, form: FRFQuantity) -> Channel:
-    angular = channel.quantity in (Quantity.ANGLE, Quantity.ANGULAR_VELOCITY,
-                                   Quantity.ANGULAR_ACCELERATION)
-    family = (
-        (Quantity.ANGLE, Quantity.ANGULAR_VELOCITY, Quantity.ANGULAR_ACCELERATION)
-        if angular
-        else (Quantity.DISPLACEMENT, Quantity.VELOCITY, Quantity.ACCELERATION)
-    )
-    return replace(channel, quantity=family[form.order], unit="")
-
-
-# -- selection and checks -------------------------------------------------------------------
-
-
-def select_pair(frf: FRF, output: str | None, input: str | None) -> FRF:
-    """The FRF of one output / input pair, by name or as the only one, checked for form.
-
-    Raises
-    ------
-    ChannelError
-        If a name is unknown, a choice is ambiguous, the output is not a motion or the input
-        is not a force or moment.
-    """
-    if output is None and frf.n_outputs > 1:
-        raise ChannelError(
-            ",".join(frf.output_names),
-            f"the FRF has {frf.n_outputs} outputs; name one with output=",
-        )
-    if input is None and frf.n_inputs > 1:
-        raise ChannelError(
-            ",".join(frf.input_names), f"the FRF has {frf.n_inputs} inputs; name one with input="
-        )
-    pair = frf.select(output, input)
-    check_form(pair)
-    return pair
-
-
-def check_form(frf: FRF) -> None:
-    """Raise ChannelError unless every output is a motion and every input a load."""
-    for channel in frf.outputs:
-        if not channel.quantity.is_motion:
-            raise ChannelError(
-                channel.name,
-                f"output measures {channel.quantity.value}; a modal fit needs an FRF of "
-                "motion (displacement, velocity or acceleration) over force",
-            )
-    for channel in frf.inputs:
-        if not channel.quantity.is_load:
-            raise ChannelError(channel.name, "input is not a force or moment")
-
-
-def band_lines(frf: FRF, band: Sequence[float], *, min_lines: int = MIN_LINES) -> FRF:
-    """The FRF on the lines of ``band`` [Hz] (0 Hz excluded), checked against its axis.
-
-    Raises
-    ------
-    FitError
-        If the band is not an increasing pair of finite numbers, reaches outside the FRF's
-        frequency axis, or holds fewer than ``min_lines`` lines.
-    """
-    if len(band) != 2:
-        raise FitError(f"a band is (f_min, f_max) in Hz, got {band!r}")
-    f_min, f_max = float(band[0]), float(band[1])
-    key = (f_min, f_max)
-    if not (np.isfinite(f_min) and np.isfinite(f_max) and 0 <= f_min < f_max):
-        raise FitError(f"band [{f_min:g}, {f_max:g}] Hz is not 0 <= f_min < f_max", band=key)
-    lo, hi = float(frf.freq[0]), float(frf.freq[-1])
-    tolerance = 1e-9 * max(hi, 1.0)
-    if f_min < lo - tolerance or f_max > hi + tolerance:
-        raise FitError(
-            f"band [{f_min:g}, {f_max:g}] Hz reaches outside the FRF's frequency axis "
-            f"[{lo:g}, {hi:g}] Hz",
-            band=key,
-        )
-    part = frf.band(max(f_min, np.nextafter(0.0, 1.0)), f_max)
-    if part.freq.size < min_lines:
-        raise FitError(
-            f"band [{f_min:g}, {f_max:g}] Hz holds {part.freq.size} lines (line spacing "
-            f"{frf.df:g} Hz); at least {min_lines} are needed",
-            band=key,
-        )
-    return part
 
 
 def _check_peak(freq: NDArray[np.float64], power: NDArray[np.float64],
