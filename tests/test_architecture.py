@@ -1,8 +1,11 @@
-"""Architecture guards: core modules stay headless, modalid never imports hexvib."""
+"""Architecture guards: core modules stay headless, modalid never imports hexvib, no module
+takes a private name of another."""
 
+import ast
 import pkgutil
 import subprocess
 import sys
+from pathlib import Path
 
 import hexvib
 import modalid
@@ -51,3 +54,63 @@ def test_modalid_never_imports_hexvib():
     result = _run(code)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "False"
+
+
+_PROJECT = ("modalid", "hexvib")
+
+
+def _is_module(dotted: str) -> bool:
+    """Whether ``dotted`` names a module or package of the project's source tree."""
+    root = Path(modalid.__file__).parent.parent
+    path = root.joinpath(*dotted.split("."))
+    return path.with_suffix(".py").is_file() or (path / "__init__.py").is_file()
+
+
+def _private_imports(source: str, module: str) -> list[str]:
+    """``from X import _name`` statements of ``source`` (the module ``module``) that take an
+    underscore name other than a module object from another module ``X`` of the project."""
+    found = []
+    package = module.split(".")[:-1]
+    for node in ast.walk(ast.parse(source)):
+        if not isinstance(node, ast.ImportFrom):
+            continue
+        if node.level:
+            base = package[: len(package) - node.level + 1]
+            target = ".".join(base + ([node.module] if node.module else []))
+        else:
+            target = node.module or ""
+        if target == "__future__" or target.split(".")[0] not in _PROJECT:
+            continue
+        for alias in node.names:
+            name = alias.name
+            if name.startswith("_") and not name.startswith("__") and not _is_module(
+                    f"{target}.{name}"):
+                found.append(f"{module}:{node.lineno}: from {target} import {name}")
+    return found
+
+
+def test_private_name_detector_flags_a_crossing_and_allows_module_objects():
+    source = ("from __future__ import annotations\n"
+              "from modalid.identify import _modal\n"
+              "from modalid.io.csv._layout import read_layout\n"
+              "from modalid.identify.sdof import ModeEstimate, _receptance\n"
+              "from ._common import json_float, _motion_channel\n")
+    assert _private_imports(source, "modalid.identify.mdof") == [
+        "modalid.identify.mdof:4: from modalid.identify.sdof import _receptance",
+        "modalid.identify.mdof:5: from modalid.identify._common import _motion_channel",
+    ]
+
+
+def test_no_private_name_crosses_modules():
+    """A helper two modules share is a public name of a private module (``io/uff/_fields.py``);
+    importing a private module object (``from modalid.identify import _modal``) is allowed."""
+    root = Path(modalid.__file__).parent.parent
+    found = []
+    files = 0
+    for package in _PROJECT:
+        for path in sorted((root / package).rglob("*.py")):
+            module = ".".join(path.relative_to(root).with_suffix("").parts)
+            found += _private_imports(path.read_text(encoding="utf-8"), module)
+            files += 1
+    assert files > 50
+    assert found == []
