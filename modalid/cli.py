@@ -322,24 +322,6 @@ def _os_error(err: OSError) -> str:
 
 
 # -- frf ------------------------------------------------------------------------------------
-_FRF_WRITERS = {".uff": "uff", ".unv": "uff", ".58": "uff", ".csv": "csv"}
-
-
-def write_frf(frf: Any, path: Path, *, inputs: Sequence[Path] = ()) -> Path:
-    """Write FRFs by the suffix of ``path`` (UFF 58 family or CSV)."""
-    from modalid.errors import OutputPathError
-    from modalid.io.csv import write_csv_frf
-    from modalid.io.uff import write_uff_frf
-
-    kind = _FRF_WRITERS.get(path.suffix.lower())
-    if kind is None:
-        raise OutputPathError(
-            f"{path}: unknown FRF output suffix (use {', '.join(sorted(_FRF_WRITERS))})"
-        )
-    writer = write_uff_frf if kind == "uff" else write_csv_frf
-    return writer(frf, path, inputs=tuple(inputs))
-
-
 def _progress_bar(label: str) -> Callable[[int, int], None]:
     def report(done: int, total: int) -> None:
         if not sys.stderr.isatty():
@@ -358,6 +340,7 @@ def _cmd_frf(args: argparse.Namespace) -> int:
     from modalid._cli_impact import check_channels, estimate_impact, wants_impact
     from modalid.estimate import estimate_frf, frf_from_spectra
     from modalid.io.read import read_records
+    from modalid.io.write import write_frf
     from modalid.spectral import average_spectra, cross_spectra
 
     paths, records = [], []

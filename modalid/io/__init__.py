@@ -12,6 +12,7 @@ from modalid.io.npy import NpyStream, read_npy_record, write_npy_record
 from modalid.io.podtable import read_podtable_csv, write_podtable_csv
 from modalid.io.read import read_frf, read_record
 from modalid.io.uff import read_uff_frf, read_uff_record, write_uff_frf, write_uff_record
+from modalid.io.write import write_frf
 
 __all__ = [
     "CsvStream",
@@ -29,6 +30,7 @@ __all__ = [
     "read_uff_record",
     "write_csv_frf",
     "write_csv_record",
+    "write_frf",
     "write_npy_record",
     "write_podtable_csv",
     "write_uff_frf",

@@ -18,6 +18,7 @@ from modalid.identify import (
     fit_peak,
     fit_sdof,
 )
+from modalid.io import write_frf
 from modalid.stiffness import pod_stiffness
 from modalid.synth import ModalModel
 
@@ -173,7 +174,7 @@ def _run(capsys, argv):
 
 def _write(tmp_path, frf, name="frf.csv"):
     path = tmp_path / name
-    cli.write_frf(frf, path)
+    write_frf(frf, path)
     return str(path)
 
 

@@ -150,7 +150,7 @@ def test_os_errors_are_one_line(tmp_path, capsys, monkeypatch, code, reason):
     def write_frf(frf, path, *, inputs=()):  # the disk fails while the FRF is written
         raise OSError(code, os.strerror(code), str(path))
 
-    monkeypatch.setattr(cli, "write_frf", write_frf)
+    monkeypatch.setattr("modalid.io.write.write_frf", write_frf)
     exit_code, _, err = _run(capsys, ["frf", CLOSED, "-o", str(target), "--window", "rect",
                                       "--nperseg", "8192"])
     assert exit_code == 2

@@ -14,6 +14,7 @@ import pytest
 from modalid import cli
 from modalid.estimate import estimate_frf
 from modalid.identify import fit_lsfd, fit_sdof, with_repeat_uncertainty
+from modalid.io import write_frf
 from modalid.stiffness import pod_stiffness
 from modalid.synth import ModalModel, Noise, impact_record
 
@@ -88,11 +89,11 @@ def test_repeat_uncertainty_refuses_what_it_cannot_do():
 def test_fit_groups_on_the_command_line(tmp_path, capsys):
     frf, groups = _hits(seed=3, n_hits=3)
     main = tmp_path / "all.uff"
-    cli.write_frf(frf, main)
+    write_frf(frf, main)
     files = []
     for j, group in enumerate(groups):
         files.append(str(tmp_path / f"hit{j + 1}.uff"))
-        cli.write_frf(group, tmp_path / f"hit{j + 1}.uff")
+        write_frf(group, tmp_path / f"hit{j + 1}.uff")
     assert cli.main(["fit", str(main), "--band", "2150", "2950", "--groups", *files]) == 0
     out = capsys.readouterr().out
     assert "(std from the scatter between groups)" in out
