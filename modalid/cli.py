@@ -740,28 +740,6 @@ def _register_fit(sub: Any) -> None:
 
 
 # -- identify -------------------------------------------------------------------------------
-def identify_campaign(manifest_path: Path, output: Path, *, report: bool = True,
-                      log: Callable[[str], None] = print) -> tuple[Any, Path]:
-    """Run a campaign and write its outputs (and report) into ``output``, swapped in whole."""
-    from modalid.campaign import run_campaign
-    from modalid.io.atomic import atomic_directory, check_output_folder
-    from modalid.manifest import read_manifest
-    from modalid.report.identification import write_campaign_outputs
-
-    manifest = read_manifest(manifest_path)
-    inputs = [t.record for t in manifest.tests] + [manifest.path]
-    check_output_folder(output, inputs)
-    log(f"identify: campaign '{manifest.name}', {len(manifest.tests)} tests")
-
-    def progress(test_id: str, done: int, total: int) -> None:
-        log(f"  [{done}/{total}] {test_id}")
-
-    result = run_campaign(manifest, progress=progress)
-    with atomic_directory(output, inputs=inputs) as folder:
-        write_campaign_outputs(result, folder, report=report)
-    return result, output
-
-
 def _print_campaign(result: Any, output: Path) -> None:
     print(f"{'test':<12} {'L [mm]':>8} {'f_n [Hz]':>10} {'zeta':>8} {'K_T [N/m]':>11} "
           f"{'C_T [N s/m]':>11}  status")
@@ -778,8 +756,10 @@ def _print_campaign(result: Any, output: Path) -> None:
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
+    from modalid.report.identification import identify_campaign
+
     result, output = identify_campaign(Path(args.manifest), Path(args.output),
-                                       report=not args.no_report)
+                                       report=not args.no_report, log=print)
     _print_campaign(result, output)
     if not result.ok:
         problems = [f"{len(result.failed)} test(s) failed"] if result.failed else []

@@ -13,17 +13,17 @@ The page states its date in the provenance block; the data files carry none.
 from __future__ import annotations
 
 import sys
-from collections.abc import Collection, Sequence
+from collections.abc import Callable, Collection, Sequence
 from pathlib import Path
 from typing import Any
 
-from modalid.campaign import CampaignResult, TestResult
+from modalid.campaign import CampaignResult, TestResult, run_campaign
 from modalid.io.results import MODE_UNITS, campaign_to_dict, package_versions
 from modalid.report.figures import FIGURE_DPI, campaign_figures
 from modalid.report.html import HtmlReport, report_date
 from modalid.report.render import RenderedFigure
 
-__all__ = ["build_identification_report", "write_campaign_outputs",
+__all__ = ["build_identification_report", "identify_campaign", "write_campaign_outputs",
            "write_identification_report"]
 
 _MODE_COLUMNS = ("f_n", "zeta", "k_dyn", "k_static", "c_equiv", "k_modal", "fit_error")
@@ -248,3 +248,48 @@ def write_campaign_outputs(result: CampaignResult, folder: str | Path, *,
             result, folder / "identification_report.html", nav=nav,
             files={path.name for path in written}))
     return written
+
+
+def identify_campaign(manifest_path: str | Path, output: str | Path, *, report: bool = True,
+                      log: Callable[[str], None] | None = None) -> tuple[CampaignResult, Path]:
+    """Run the campaign of a manifest and write its outputs into ``output``, swapped in whole.
+
+    Parameters
+    ----------
+    manifest_path : str or Path
+        Campaign manifest (TOML, :func:`modalid.manifest.read_manifest`).
+    output : str or Path
+        Output folder: built aside and swapped in whole when the run completes
+        (:func:`modalid.io.atomic.atomic_directory`); never one of the campaign's inputs.
+    report : bool
+        Also write the HTML identification report (:func:`write_campaign_outputs`).
+    log : callable, optional
+        Called with one line of progress per test (and one for the campaign); None: silent.
+
+    Returns
+    -------
+    (CampaignResult, Path)
+        The campaign result (failed tests included) and the output folder.
+
+    Raises
+    ------
+    ModalidError
+        If the manifest cannot be read or ``output`` would overwrite an input.
+    """
+    from modalid.io.atomic import atomic_directory, check_output_folder
+    from modalid.manifest import read_manifest
+
+    say = log if log is not None else (lambda line: None)
+    output = Path(output)
+    manifest = read_manifest(manifest_path)
+    inputs = [t.record for t in manifest.tests] + [manifest.path]
+    check_output_folder(output, inputs)
+    say(f"identify: campaign '{manifest.name}', {len(manifest.tests)} tests")
+
+    def progress(test_id: str, done: int, total: int) -> None:
+        say(f"  [{done}/{total}] {test_id}")
+
+    result = run_campaign(manifest, progress=progress)
+    with atomic_directory(output, inputs=inputs) as folder:
+        write_campaign_outputs(result, folder, report=report)
+    return result, output
