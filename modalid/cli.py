@@ -322,24 +322,6 @@ def _os_error(err: OSError) -> str:
 
 
 # -- frf ------------------------------------------------------------------------------------
-_FRF_WRITERS = {".uff": "uff", ".unv": "uff", ".58": "uff", ".csv": "csv"}
-
-
-def write_frf(frf: Any, path: Path, *, inputs: Sequence[Path] = ()) -> Path:
-    """Write FRFs by the suffix of ``path`` (UFF 58 family or CSV)."""
-    from modalid.errors import OutputPathError
-    from modalid.io.csv import write_csv_frf
-    from modalid.io.uff import write_uff_frf
-
-    kind = _FRF_WRITERS.get(path.suffix.lower())
-    if kind is None:
-        raise OutputPathError(
-            f"{path}: unknown FRF output suffix (use {', '.join(sorted(_FRF_WRITERS))})"
-        )
-    writer = write_uff_frf if kind == "uff" else write_csv_frf
-    return writer(frf, path, inputs=tuple(inputs))
-
-
 def _progress_bar(label: str) -> Callable[[int, int], None]:
     def report(done: int, total: int) -> None:
         if not sys.stderr.isatty():
@@ -358,6 +340,7 @@ def _cmd_frf(args: argparse.Namespace) -> int:
     from modalid._cli_impact import check_channels, estimate_impact, wants_impact
     from modalid.estimate import estimate_frf, frf_from_spectra
     from modalid.io.read import read_records
+    from modalid.io.write import write_frf
     from modalid.spectral import average_spectra, cross_spectra
 
     paths, records = [], []
@@ -757,28 +740,6 @@ def _register_fit(sub: Any) -> None:
 
 
 # -- identify -------------------------------------------------------------------------------
-def identify_campaign(manifest_path: Path, output: Path, *, report: bool = True,
-                      log: Callable[[str], None] = print) -> tuple[Any, Path]:
-    """Run a campaign and write its outputs (and report) into ``output``, swapped in whole."""
-    from modalid.campaign import run_campaign
-    from modalid.io.atomic import atomic_directory, check_output_folder
-    from modalid.manifest import read_manifest
-    from modalid.report.identification import write_campaign_outputs
-
-    manifest = read_manifest(manifest_path)
-    inputs = [t.record for t in manifest.tests] + [manifest.path]
-    check_output_folder(output, inputs)
-    log(f"identify: campaign '{manifest.name}', {len(manifest.tests)} tests")
-
-    def progress(test_id: str, done: int, total: int) -> None:
-        log(f"  [{done}/{total}] {test_id}")
-
-    result = run_campaign(manifest, progress=progress)
-    with atomic_directory(output, inputs=inputs) as folder:
-        write_campaign_outputs(result, folder, report=report)
-    return result, output
-
-
 def _print_campaign(result: Any, output: Path) -> None:
     print(f"{'test':<12} {'L [mm]':>8} {'f_n [Hz]':>10} {'zeta':>8} {'K_T [N/m]':>11} "
           f"{'C_T [N s/m]':>11}  status")
@@ -795,8 +756,10 @@ def _print_campaign(result: Any, output: Path) -> None:
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
+    from modalid.report.identification import identify_campaign
+
     result, output = identify_campaign(Path(args.manifest), Path(args.output),
-                                       report=not args.no_report)
+                                       report=not args.no_report, log=print)
     _print_campaign(result, output)
     if not result.ok:
         problems = [f"{len(result.failed)} test(s) failed"] if result.failed else []
